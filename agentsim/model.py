@@ -1,0 +1,154 @@
+"""The resolved model of one run: network, initial values, steps, delays.
+
+:func:`build_model` turns a :class:`~agentsim.scenario.Scenario` into a
+:class:`Model`, the one input both engines take.  All randomness comes from a
+single :class:`numpy.random.Generator` seeded with the scenario's ``seed``; it
+spawns one independent child stream for the network and one for the initial
+values, so that changing the graph does not change the initial values.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from agentsim.network import Network, build_network, check_assumptions
+from agentsim.scenario import Scenario
+from agentsim.scheduler import delay_iterations
+
+__all__ = ["Model", "build_model"]
+
+_FOLLOWER_PARAMS = {
+    "ring": ("neighbors",),
+    "geometric": ("radius", "max_tries"),
+    "erdos_renyi": ("p", "max_tries"),
+    "edges": ("edges",),
+}
+_LEADER_PARAMS = {
+    "edges": ("edges",),
+    "switching": ("graphs", "period"),
+    "random": ("p", "period", "max_tries"),
+}
+
+
+@dataclass(frozen=True)
+class Model:
+    """Everything an engine needs to simulate one run.
+
+    Attributes
+    ----------
+    network : Network
+    initial : numpy.ndarray, shape (N, dim)
+        ``x(0)``, also the value of every ``x(t)`` for ``t <= 0``.
+    dt : float
+        Seconds per iteration.
+    iterations : int
+        Number of updates; states run from ``x(0)`` to ``x(iterations)``.
+    gamma, beta : float
+        Follower and leader step sizes, in (0, 1].
+    self_term : str
+        ``"delayed"`` (the self term uses ``x(k - d)``, Eq. (3)) or ``"fresh"`` (``x(k)``).
+    cluster_latency : tuple of float
+        ``tau_a`` of each cluster, seconds.
+    leader_latency : float
+        ``tau``, seconds.
+    tolerance : float
+        ``eps`` for the times to tolerance.
+    violations : tuple of str
+        Assumption violations the scenario allowed (empty for a clean network).
+    """
+
+    network: Network
+    initial: np.ndarray
+    dt: float
+    iterations: int
+    gamma: float
+    beta: float
+    self_term: str
+    cluster_latency: tuple[float, ...]
+    leader_latency: float
+    tolerance: float
+    violations: tuple[str, ...] = ()
+
+    @property
+    def dim(self) -> int:
+        return int(self.initial.shape[1])
+
+    @property
+    def cluster_delay(self) -> tuple[int, ...]:
+        """``d_a`` of each cluster, in iterations."""
+        return tuple(delay_iterations(lat, self.dt) for lat in self.cluster_latency)
+
+    @property
+    def leader_delay(self) -> int:
+        """``d_C``, in iterations."""
+        return delay_iterations(self.leader_latency, self.dt)
+
+    @property
+    def cluster_self_delay(self) -> tuple[int, ...]:
+        """``s_a`` of each cluster: ``d_a`` for the delayed reading, 0 for fresh."""
+        return self.cluster_delay if self.self_term == "delayed" else (0,) * len(self.cluster_delay)
+
+    @property
+    def leader_self_delay(self) -> int:
+        """``s_C``: ``d_C`` for the delayed reading, 0 for fresh."""
+        return self.leader_delay if self.self_term == "delayed" else 0
+
+    @property
+    def max_delay(self) -> int:
+        """The longest delay of any term, in iterations: engines keep this many + 1 states."""
+        return max((*self.cluster_delay, self.leader_delay))
+
+
+def _params(spec, table: dict[str, tuple[str, ...]]) -> dict:
+    return {name: getattr(spec, name) for name in table.get(spec.graph, ())}
+
+
+def build_model(scenario: Scenario) -> Model:
+    """Draw the network and initial values of ``scenario`` and check Assumptions 1-3.
+
+    Raises
+    ------
+    AssumptionError
+        When the network violates an assumption and the scenario does not
+        set ``allow_assumption_violations`` (then each violation is an
+        :class:`~agentsim.errors.AssumptionWarning` instead).
+    NetworkError
+        When a random graph cannot be drawn connected.
+    """
+    rng = np.random.default_rng(scenario.seed)
+    network_rng, initial_rng = rng.spawn(2)
+    c, lead = scenario.clusters, scenario.leaders
+    network = build_network(
+        c.sizes,
+        c.graph,
+        _params(c, _FOLLOWER_PARAMS),
+        c.weights,
+        lead.graph,
+        _params(lead, _LEADER_PARAMS),
+        lead.weights,
+        scenario.time.iterations,
+        network_rng,
+    )
+    violations = check_assumptions(
+        network, c.weights, lead.weights, allow=scenario.allow_assumption_violations
+    )
+    init = scenario.initial
+    if init.values is not None:
+        initial = np.array(init.values, dtype=float).reshape(network.n_agents, -1)
+    else:
+        initial = initial_rng.uniform(init.low, init.high, size=(network.n_agents, init.dim))
+    return Model(
+        network=network,
+        initial=initial,
+        dt=scenario.time.dt,
+        iterations=scenario.time.iterations,
+        gamma=scenario.algorithm.gamma,
+        beta=scenario.algorithm.beta,
+        self_term=scenario.algorithm.self_term,
+        cluster_latency=tuple(c.latency),
+        leader_latency=lead.latency,
+        tolerance=scenario.metrics.tolerance,
+        violations=tuple(violations),
+    )

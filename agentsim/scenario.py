@@ -1,0 +1,634 @@
+"""Scenario files: load a TOML file, apply ``--set`` overrides, validate.
+
+A scenario describes one run of the model in ``MODEL.md``: the clustered
+network, the step sizes, the latencies and the initial values.  Times are in
+seconds (``dt``, latencies) or in iterations (``iterations``, ``period``), as
+each field says.  Every problem is a :class:`~agentsim.errors.ScenarioError`
+naming the file, the dotted key, the bad value and what would be valid.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import os
+import tomllib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, NoReturn
+
+from agentsim.errors import MISSING, ScenarioError, did_you_mean
+
+__all__ = [
+    "AlgorithmSpec",
+    "ClustersSpec",
+    "InitialSpec",
+    "LeadersSpec",
+    "MetricsSpec",
+    "Scenario",
+    "TimeSpec",
+    "apply_overrides",
+    "load_scenario",
+    "parse_scenario",
+]
+
+#: Follower graph kinds and the parameters that apply to each.
+CLUSTER_GRAPHS = {
+    "ring": ("neighbors",),
+    "geometric": ("radius", "max_tries"),
+    "complete": (),
+    "path": (),
+    "erdos_renyi": ("p", "max_tries"),
+    "edges": ("edges",),
+}
+#: Leader graph kinds and the parameters that apply to each.
+LEADER_GRAPHS = {
+    "path": (),
+    "ring": (),
+    "complete": (),
+    "star": (),
+    "edges": ("edges",),
+    "switching": ("graphs", "period"),
+    "random": ("p", "period", "max_tries"),
+}
+STATIC_LEADER_GRAPHS = ("path", "ring", "complete", "star")
+WEIGHTS = ("metropolis", "paper")
+SELF_TERMS = ("delayed", "fresh")
+SECTIONS = {
+    "time": ("dt", "iterations"),
+    "algorithm": ("gamma", "beta", "self_term"),
+    "initial": ("low", "high", "dim", "values"),
+    "clusters": (
+        *("count", "size", "sizes", "graph", "neighbors", "radius", "p", "max_tries"),
+        *("edges", "weights", "latency"),
+    ),
+    "leaders": ("graph", "edges", "graphs", "period", "p", "max_tries", "weights", "latency"),
+    "metrics": ("tolerance",),
+}
+TOP_KEYS = ("name", "description", "seed", "allow_assumption_violations")
+_GRAPH_KINDS = {"clusters": CLUSTER_GRAPHS, "leaders": LEADER_GRAPHS}
+
+Edges = tuple[tuple[int, int], ...]
+
+
+@dataclass(frozen=True, slots=True)
+class TimeSpec:
+    """``dt``: seconds per iteration (> 0); ``iterations``: number of iterations (>= 1)."""
+
+    dt: float = 1.0
+    iterations: int = 200
+
+
+@dataclass(frozen=True, slots=True)
+class AlgorithmSpec:
+    """Step sizes ``gamma`` (followers) and ``beta`` (leaders), both in (0, 1].
+
+    ``self_term`` is ``"delayed"`` (own value as old as the neighbours') or ``"fresh"``.
+    """
+
+    gamma: float = 0.5
+    beta: float = 0.1
+    self_term: str = "delayed"
+
+
+@dataclass(frozen=True, slots=True)
+class InitialSpec:
+    """Initial states: uniform in ``[low, high)^dim``, or explicit ``values``.
+
+    ``values`` holds one ``dim``-tuple per agent, in agent order, or is None.
+    """
+
+    low: float = -4.0
+    high: float = 4.0
+    dim: int = 1
+    values: tuple[tuple[float, ...], ...] | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class ClustersSpec:
+    """The clusters and their follower graphs.
+
+    Attributes
+    ----------
+    count : int
+        Number of clusters ``r``.
+    sizes : tuple of int
+        Agents per cluster, each including its leader (so ``sizes[a] - 1`` followers).
+    graph : str
+        Follower graph kind, one of :data:`CLUSTER_GRAPHS`.
+    neighbors, radius, p, max_tries, edges
+        Graph parameters; only those of ``graph`` are meaningful.  ``edges`` holds
+        one tuple of local follower pairs per cluster (or None).
+    weights : str
+        ``"metropolis"`` or ``"paper"``.
+    latency : tuple of float
+        Seconds, one per cluster; a single number is broadcast.
+    """
+
+    count: int
+    sizes: tuple[int, ...]
+    graph: str = "ring"
+    neighbors: int = 2
+    radius: float = 0.3
+    p: float | None = None
+    max_tries: int = 100
+    edges: tuple[Edges, ...] | None = None
+    weights: str = "metropolis"
+    latency: tuple[float, ...] | float = 0.0
+
+    def __post_init__(self) -> None:
+        lat = self.latency
+        lat = tuple(map(float, lat)) if _is_seq(lat) else (float(lat),) * self.count
+        object.__setattr__(self, "latency", lat)
+
+
+@dataclass(frozen=True, slots=True)
+class LeadersSpec:
+    """The leader graph ``G_C(k)``.
+
+    ``period`` is in iterations; ``latency`` (the paper's tau) in seconds.  Only the
+    parameters of ``graph`` are meaningful: ``edges`` (cluster index pairs) for
+    ``"edges"``, ``graphs`` and ``period`` for ``"switching"``, ``p``, ``period`` and
+    ``max_tries`` for ``"random"``.
+    """
+
+    graph: str = "complete"
+    edges: Edges | None = None
+    graphs: tuple[str, ...] | None = None
+    period: int = 1
+    p: float = 0.5
+    max_tries: int = 100
+    weights: str = "metropolis"
+    latency: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class MetricsSpec:
+    """``tolerance``: the agreement threshold eps (> 0)."""
+
+    tolerance: float = 1e-3
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Scenario:
+    """A validated scenario.  ``source`` (file path) does not take part in ``==``."""
+
+    name: str
+    description: str = ""
+    seed: int = 0
+    allow_assumption_violations: bool = False
+    time: TimeSpec = field(default_factory=TimeSpec)
+    algorithm: AlgorithmSpec = field(default_factory=AlgorithmSpec)
+    initial: InitialSpec = field(default_factory=InitialSpec)
+    clusters: ClustersSpec
+    leaders: LeadersSpec = field(default_factory=LeadersSpec)
+    metrics: MetricsSpec = field(default_factory=MetricsSpec)
+    source: str = field(default="<scenario>", compare=False)
+
+    @property
+    def n_agents(self) -> int:
+        """Total number of agents ``N`` (leaders included)."""
+        return sum(self.clusters.sizes)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fully resolved scenario as plain JSON-serialisable data (no ``source``)."""
+        c, ld, ini = self.clusters, self.leaders, self.initial
+        initial: dict[str, Any] = {"dim": ini.dim}
+        if ini.values is None:
+            initial.update(low=ini.low, high=ini.high)
+        else:
+            rows = [list(v) for v in ini.values]
+            initial["values"] = [r[0] for r in rows] if ini.dim == 1 else rows
+        clusters = {"count": c.count, "sizes": list(c.sizes), "graph": c.graph}
+        for key in CLUSTER_GRAPHS[c.graph]:
+            clusters[key] = _lists(getattr(c, key))
+        clusters.update(weights=c.weights, latency=list(c.latency))
+        leaders: dict[str, Any] = {"graph": ld.graph}
+        for key in LEADER_GRAPHS[ld.graph]:
+            value = getattr(ld, key)
+            leaders[key] = value if key not in ("edges", "graphs") else _lists(value)
+        leaders.update(weights=ld.weights, latency=ld.latency)
+        return {
+            "name": self.name,
+            "description": self.description,
+            "seed": self.seed,
+            "allow_assumption_violations": self.allow_assumption_violations,
+            "time": {"dt": self.time.dt, "iterations": self.time.iterations},
+            "algorithm": {
+                "gamma": self.algorithm.gamma,
+                "beta": self.algorithm.beta,
+                "self_term": self.algorithm.self_term,
+            },
+            "initial": initial,
+            "clusters": clusters,
+            "leaders": leaders,
+            "metrics": {"tolerance": self.metrics.tolerance},
+        }
+
+
+def _lists(value: Any) -> Any:
+    return [_lists(v) for v in value] if isinstance(value, tuple) else value
+
+
+def _is_seq(value: object) -> bool:
+    return isinstance(value, list | tuple)
+
+
+def _is_int(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _kind(value: object) -> str:
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, float):
+        return "a float" if math.isfinite(value) else "a non-finite float"
+    names = {int: "an integer", str: "a string", list: "a list", tuple: "a list", dict: "a table"}
+    return names.get(type(value), "a table" if isinstance(value, Mapping) else type(value).__name__)
+
+
+def _alts(choices: Sequence[str]) -> str:
+    return ", ".join(repr(c) for c in choices)
+
+
+def _unknown(source: str, key: str, value: object, allowed: Sequence[str]) -> ScenarioError:
+    word = key.rpartition(".")[2]
+    where = f"in [{key.rpartition('.')[0]}]" if "." in key else "at the top level"
+    hint = did_you_mean(word, allowed)
+    return ScenarioError(
+        source, key, value, f"unknown key {where}; allowed: {_alts(allowed)}{hint}"
+    )
+
+
+@dataclass
+class _Ctx:
+    """Raises errors with the right source, and checks single values."""
+
+    source: str
+    overridden: frozenset[str]
+
+    def fail(self, key: str, value: object, problem: str) -> NoReturn:
+        from_set = key.split("[")[0] in self.overridden
+        raise ScenarioError("--set" if from_set else self.source, key, value, problem)
+
+    def number(self, key: str, value: Any, ok: Callable = bool, allowed: str = "") -> float:
+        rule = f" {allowed}" if allowed else ""
+        if not isinstance(value, int | float) or isinstance(value, bool):
+            self.fail(key, value, f"must be a finite number{rule}, not {_kind(value)}")
+        try:
+            x = float(value)
+        except OverflowError:
+            x = math.inf
+        if not math.isfinite(x):
+            self.fail(key, value, f"must be a finite number{rule}")
+        if allowed and not ok(x):
+            self.fail(key, value, f"must be{rule}")
+        return x
+
+    def integer(self, key: str, value: Any, ok: Callable, allowed: str) -> int:
+        if not _is_int(value):
+            self.fail(key, value, f"must be an integer {allowed}, not {_kind(value)}")
+        if not ok(value):
+            self.fail(key, value, f"must be an integer {allowed}")
+        return value
+
+    def choice(self, key: str, value: Any, choices: Sequence[str]) -> str:
+        if not isinstance(value, str) or value not in choices:
+            hint = did_you_mean(value, choices) if isinstance(value, str) else ""
+            self.fail(key, value, f"must be one of {_alts(choices)}{hint}")
+        return value
+
+    def pairs(self, key: str, value: Any, n: int, what: str, where: str = "") -> Edges:
+        """A list of ``[i, j]`` index pairs, ``0 <= i != j < n``."""
+        if not _is_seq(value):
+            self.fail(key, value, f"must be a list of [i, j] pairs of {what} indices")
+        for k, pair in enumerate(value):
+            if not (_is_seq(pair) and len(pair) == 2 and all(map(_is_int, pair))):
+                self.fail(f"{key}[{k}]", pair, "must be a pair [i, j] of integers")
+            if pair[0] == pair[1]:
+                self.fail(f"{key}[{k}]", pair, "is a self-loop; i and j must differ")
+            if not all(0 <= i < n for i in pair):
+                valid = f"in 0..{n - 1}" if n else "impossible: there are none"
+                self.fail(
+                    f"{key}[{k}]", pair, f"{what} indices must be {valid} ({n} {what}s{where})"
+                )
+        return tuple((int(i), int(j)) for i, j in value)
+
+
+class _Table:
+    """One table of the scenario, its unknown keys already rejected."""
+
+    def __init__(self, ctx: _Ctx, name: str, data: Any, allowed: Sequence[str]):
+        self.ctx, self.name = ctx, name
+        if not isinstance(data, Mapping):
+            ctx.fail(name, data, f"must be a table ([{name}]) with keys {_alts(allowed)}")
+        self.data = data
+        for key, value in data.items():
+            if key not in allowed:
+                raise _unknown(ctx.source, self.key(str(key)), value, allowed)
+
+    def key(self, k: str) -> str:
+        return f"{self.name}.{k}" if self.name else k
+
+    def get(self, k: str, default: Any = MISSING) -> Any:
+        return self.data.get(k, default)
+
+    def _value(self, k: str, default: Any, what: str) -> Any:
+        value = self.data.get(k, MISSING)
+        if value is MISSING and default is MISSING:
+            self.ctx.fail(self.key(k), MISSING, f"is required ({what})")
+        return value
+
+    def number(self, k: str, default: Any, ok: Callable, allowed: str) -> Any:
+        value = self._value(k, default, f"a finite number {allowed}")
+        return default if value is MISSING else self.ctx.number(self.key(k), value, ok, allowed)
+
+    def integer(self, k: str, default: Any, ok: Callable, allowed: str) -> Any:
+        value = self._value(k, default, f"an integer {allowed}")
+        return default if value is MISSING else self.ctx.integer(self.key(k), value, ok, allowed)
+
+    def choice(self, k: str, default: str, choices: Sequence[str]) -> str:
+        return self.ctx.choice(self.key(k), self.data.get(k, default), choices)
+
+    def latency(self, count: int | None) -> Any:
+        """Seconds >= 0: one number, or (if ``count``) a list of one per cluster."""
+        value = self.data.get("latency", 0.0)
+        if count is None or not _is_seq(value):
+            return self.ctx.number(self.key("latency"), value, lambda x: x >= 0, ">= 0 (seconds)")
+        if len(value) != count:
+            self.ctx.fail(self.key("latency"), value, f"must have one entry per cluster ({count})")
+        return tuple(
+            self.ctx.number(f"{self.key('latency')}[{a}]", v, lambda x: x >= 0, ">= 0 (seconds)")
+            for a, v in enumerate(value)
+        )
+
+    def graph(self, default: str) -> str:
+        """Read ``graph`` and reject the parameters of other graph kinds."""
+        kinds = _GRAPH_KINDS[self.name]
+        graph = self.choice("graph", default, tuple(kinds))
+        for k, value in self.data.items():
+            users = [g for g, params in kinds.items() if k in params]
+            if users and graph not in users:
+                only = " or ".join(f"graph = {g!r}" for g in users)
+                self.ctx.fail(self.key(k), value, f"applies only to {only}, not {graph!r}")
+        return graph
+
+
+def _clusters(ctx: _Ctx, t: _Table) -> ClustersSpec:
+    at_least_1 = (lambda n: n >= 1), ">= 1"
+    size, sizes = t.get("size"), t.get("sizes")
+    if size is not MISSING and sizes is not MISSING:
+        ctx.fail("clusters.sizes", sizes, "give exactly one of clusters.size and clusters.sizes")
+    if sizes is not MISSING:
+        if not _is_seq(sizes) or not sizes:
+            ctx.fail("clusters.sizes", sizes, "must be a non-empty list of integers >= 1")
+        sizes = tuple(
+            ctx.integer(f"clusters.sizes[{a}]", s, *at_least_1) for a, s in enumerate(sizes)
+        )
+        count = t.integer("count", len(sizes), *at_least_1)
+        if count != len(sizes):
+            ctx.fail("clusters.sizes", list(sizes), f"must have clusters.count = {count} entries")
+    elif size is not MISSING:
+        count = t.integer("count", MISSING, *at_least_1)
+        sizes = (t.integer("size", MISSING, *at_least_1),) * count
+    else:
+        ctx.fail(
+            "clusters.size",
+            MISSING,
+            "is required: give clusters.count and clusters.size (agents per cluster, "
+            "including the leader), or clusters.sizes (one per cluster)",
+        )
+    graph = t.graph("ring")
+    edges = None
+    if graph == "edges":
+        value = t._value("edges", MISSING, "a list of [i, j] follower pairs, or one per cluster")
+        per_cluster = (
+            _is_seq(value)
+            and bool(value)
+            and all(_is_seq(e) and all(map(_is_seq, e)) for e in value)
+        )
+        if per_cluster and len(value) != count:
+            ctx.fail("clusters.edges", value, f"must have one edge list per cluster ({count})")
+        lists = value if per_cluster else [value] * count
+        keys = [f"clusters.edges[{a}]" if per_cluster else "clusters.edges" for a in range(count)]
+        edges = tuple(
+            ctx.pairs(keys[a], lists[a], sizes[a] - 1, "follower", f" in cluster {a}")
+            for a in range(count)
+        )
+    p_default = MISSING if graph == "erdos_renyi" else None
+    return ClustersSpec(
+        count=count,
+        sizes=sizes,
+        graph=graph,
+        neighbors=t.integer("neighbors", 2, lambda n: n >= 2 and n % 2 == 0, ">= 2 and even"),
+        radius=t.number("radius", 0.3, lambda x: x > 0, "> 0"),
+        p=t.number("p", p_default, lambda x: 0 < x <= 1, "in (0, 1]"),
+        max_tries=t.integer("max_tries", 100, *at_least_1),
+        edges=edges,
+        weights=t.choice("weights", "metropolis", WEIGHTS),
+        latency=t.latency(count),
+    )
+
+
+def _leaders(ctx: _Ctx, t: _Table, count: int) -> LeadersSpec:
+    graph = t.graph("complete")
+    edges = graphs = None
+    if graph == "edges":
+        value = t._value("edges", MISSING, "a list of [a, b] cluster index pairs")
+        edges = ctx.pairs("leaders.edges", value, count, "cluster")
+    if graph == "switching":
+        value = t._value("graphs", MISSING, f"a non-empty list of {_alts(STATIC_LEADER_GRAPHS)}")
+        if not _is_seq(value) or not value:
+            ctx.fail(
+                "leaders.graphs",
+                value,
+                f"must be a non-empty list of {_alts(STATIC_LEADER_GRAPHS)}",
+            )
+        graphs = tuple(
+            ctx.choice(f"leaders.graphs[{i}]", g, STATIC_LEADER_GRAPHS) for i, g in enumerate(value)
+        )
+    return LeadersSpec(
+        graph=graph,
+        edges=edges,
+        graphs=graphs,
+        period=t.integer("period", 1, lambda n: n >= 1, ">= 1 (iterations)"),
+        p=t.number("p", 0.5, lambda x: 0 < x <= 1, "in (0, 1]"),
+        max_tries=t.integer("max_tries", 100, lambda n: n >= 1, ">= 1"),
+        weights=t.choice("weights", "metropolis", WEIGHTS),
+        latency=t.latency(None),
+    )
+
+
+def _initial(ctx: _Ctx, t: _Table, n_agents: int) -> InitialSpec:
+    values = t.get("values")
+    if values is MISSING:
+        low = t.number("low", -4.0, bool, "")
+        high = t.number("high", 4.0, bool, "")
+        if not low < high:
+            ctx.fail("initial.high", high, f"must be greater than initial.low = {low}")
+        return InitialSpec(low, high, t.integer("dim", 1, lambda n: n >= 1, ">= 1"))
+    for k in ("low", "high"):
+        if k in t.data:
+            ctx.fail(f"initial.{k}", t.data[k], "cannot be given together with initial.values")
+    if not _is_seq(values) or len(values) != n_agents:
+        n = f"{len(values)} entries" if _is_seq(values) else _kind(values)
+        ctx.fail("initial.values", values, f"must have one entry per agent ({n_agents}), not {n}")
+    if not _is_seq(values[0]):
+        rows = tuple((ctx.number(f"initial.values[{i}]", v),) for i, v in enumerate(values))
+    else:
+        dim = len(values[0])
+        for i, row in enumerate(values):
+            if not _is_seq(row) or len(row) != dim or not dim:
+                ctx.fail(
+                    f"initial.values[{i}]",
+                    row,
+                    f"must be a non-empty list of numbers, as long as initial.values[0] ({dim})",
+                )
+        rows = tuple(
+            tuple(ctx.number(f"initial.values[{i}][{j}]", x) for j, x in enumerate(row))
+            for i, row in enumerate(values)
+        )
+    dim = t.integer("dim", len(rows[0]), lambda n: n >= 1, ">= 1")
+    if dim != len(rows[0]):
+        ctx.fail(
+            "initial.dim", dim, f"must match initial.values, whose entries have {len(rows[0])}"
+        )
+    return InitialSpec(dim=dim, values=rows)
+
+
+def _split_override(text: str, source: str) -> tuple[str, Any]:
+    key, sep, raw = text.partition("=")
+    key, raw = key.strip(), raw.strip()
+    if not sep or not key:
+        raise ScenarioError(source, text, MISSING, "expected KEY=VALUE, e.g. leaders.latency=5")
+    try:
+        parsed = tomllib.loads(f"v = {raw}")
+        value = parsed["v"] if len(parsed) == 1 else raw
+    except tomllib.TOMLDecodeError:
+        value = raw
+    section, _, sub = key.partition(".")
+    if not sub:
+        if key in SECTIONS:
+            problem = f"is a table; set one of its keys, e.g. {key}.{SECTIONS[key][0]}=..."
+            raise ScenarioError(source, key, value, problem)
+        if key not in TOP_KEYS:
+            raise _unknown(source, key, value, TOP_KEYS + tuple(SECTIONS))
+    elif section not in SECTIONS:
+        raise _unknown(source, section, value, tuple(SECTIONS))
+    elif sub not in SECTIONS[section]:
+        raise _unknown(source, key, value, SECTIONS[section])
+    return key, value
+
+
+def _apply(data: Mapping, overrides: Sequence[str], source: str) -> tuple[dict, frozenset[str]]:
+    out = {k: copy.deepcopy(dict(v) if isinstance(v, Mapping) else v) for k, v in data.items()}
+    done: set[str] = set()
+    for text in overrides:
+        key, value = _split_override(text, source)
+        section, _, sub = key.partition(".")
+        if sub:
+            table = out.setdefault(section, {})
+            if not isinstance(table, dict):
+                raise ScenarioError(source, key, value, f"cannot be set: {section} is not a table")
+            table[sub] = value
+        else:
+            out[key] = value
+        done.add(key)
+    for section, kinds in _GRAPH_KINDS.items():
+        table = out.get(section)
+        graph = table.get("graph") if isinstance(table, dict) else None
+        if f"{section}.graph" in done and isinstance(graph, str) and graph in kinds:
+            for param in {p for params in kinds.values() for p in params}:
+                if param not in kinds[graph] and f"{section}.{param}" not in done:
+                    table.pop(param, None)
+    return out, frozenset(done)
+
+
+def apply_overrides(data: dict, overrides: Sequence[str], source: str = "--set") -> dict:
+    """Return a new nested dict: ``data`` with each ``"dotted.key=value"`` applied.
+
+    The value is read as a TOML value, or else as a plain string.  When an override
+    changes a ``graph``, parameters from ``data`` that do not apply to it are dropped.
+    """
+    return _apply(data, overrides, source)[0]
+
+
+def parse_scenario(
+    data: Mapping, source: str = "<scenario>", overrides: Sequence[str] = ()
+) -> Scenario:
+    """Validate scenario ``data`` (as read from TOML), after ``overrides``.
+
+    Parameters
+    ----------
+    data : Mapping
+        The scenario's tables and keys.
+    source : str
+        Where ``data`` came from, for error messages.
+    overrides : sequence of str
+        ``"dotted.key=value"`` strings, see :func:`apply_overrides`.
+
+    Returns
+    -------
+    Scenario
+
+    Examples
+    --------
+    >>> s = parse_scenario({"name": "demo", "clusters": {"count": 3, "size": 20}},
+    ...                    overrides=["leaders.latency=10"])
+    >>> s.n_agents, s.clusters.sizes, s.leaders.latency, s.time.dt
+    (60, (20, 20, 20), 10.0, 1.0)
+    """
+    if not isinstance(data, Mapping):
+        raise ScenarioError(source, "", data, "a scenario must be a table of keys")
+    data, overridden = _apply(data, overrides, "--set")
+    ctx = _Ctx(source, overridden)
+    top = _Table(ctx, "", data, TOP_KEYS + tuple(SECTIONS))
+    tables = {s: _Table(ctx, s, data.get(s, {}), keys) for s, keys in SECTIONS.items()}
+    name = top.get("name")
+    if not isinstance(name, str) or not name.strip():
+        ctx.fail("name", name, "is required: a non-empty string")
+    description = top.get("description", "")
+    if not isinstance(description, str):
+        ctx.fail("description", description, f"must be a string, not {_kind(description)}")
+    allow = top.get("allow_assumption_violations", False)
+    if not isinstance(allow, bool):
+        ctx.fail("allow_assumption_violations", allow, "must be true or false")
+    if "clusters" not in data:
+        ctx.fail("clusters", MISSING, "the [clusters] table is required")
+    t, a, m = tables["time"], tables["algorithm"], tables["metrics"]
+    clusters = _clusters(ctx, tables["clusters"])
+    return Scenario(
+        name=name,
+        description=description,
+        seed=top.integer("seed", 0, lambda n: n >= 0, ">= 0"),
+        allow_assumption_violations=allow,
+        time=TimeSpec(
+            dt=t.number("dt", 1.0, lambda x: x > 0, "> 0 (seconds per iteration)"),
+            iterations=t.integer("iterations", 200, lambda n: n >= 1, ">= 1"),
+        ),
+        algorithm=AlgorithmSpec(
+            gamma=a.number("gamma", 0.5, lambda x: 0 < x <= 1, "in (0, 1]"),
+            beta=a.number("beta", 0.1, lambda x: 0 < x <= 1, "in (0, 1]"),
+            self_term=a.choice("self_term", "delayed", SELF_TERMS),
+        ),
+        initial=_initial(ctx, tables["initial"], sum(clusters.sizes)),
+        clusters=clusters,
+        leaders=_leaders(ctx, tables["leaders"], clusters.count),
+        metrics=MetricsSpec(m.number("tolerance", 1e-3, lambda x: x > 0, "> 0")),
+        source=source,
+    )
+
+
+def load_scenario(path: str | os.PathLike, overrides: Sequence[str] = ()) -> Scenario:
+    """Read the TOML scenario file at ``path`` and validate it (see :func:`parse_scenario`)."""
+    source = str(os.fspath(path))
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except FileNotFoundError:
+        raise ScenarioError(source, "", MISSING, "no such scenario file") from None
+    except OSError as e:
+        raise ScenarioError(source, "", MISSING, f"cannot read: {e.strerror}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise ScenarioError(source, "", MISSING, f"not valid TOML: {e}") from None
+    return parse_scenario(data, source, overrides)

@@ -1,0 +1,129 @@
+"""The scheduler: latency in seconds becomes delay in iterations, and iterations become phases.
+
+The SimPy clock of the event engine counts **iterations**: iteration ``k``
+happens at simulated time ``t_k = k * dt`` seconds, and ``env.now == k``.
+Counting in whole iterations keeps every arrival exact (no ``k * dt + L``
+rounding drift) while messages still carry their latency in seconds.
+
+Each iteration ``k`` runs three phases, in this order (MODEL.md, "Time, latency
+and the discrete iteration model"):
+
+1. **send**: every agent sends its state ``x(k)``;
+2. **deliver**: every channel delivers the messages that arrive by ``t_k``
+   (deliveries are :data:`simpy.events.URGENT` events, so a zero-latency
+   message sent in phase 1 is delivered before phase 3);
+3. **update**: every agent computes ``x(k+1)`` from what it has received.
+
+Then the scheduler reports ``x(k+1)`` to its observer and moves to ``k + 1``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import simpy
+from simpy.events import URGENT
+
+__all__ = ["Delivery", "Scheduler", "delay_iterations"]
+
+#: Relative tolerance within which ``latency / dt`` counts as a whole number.
+EXACT = 1e-9
+
+
+def delay_iterations(latency: float, dt: float) -> int:
+    """Iterations ``d`` after which a message of ``latency`` seconds is usable.
+
+    ``d = ceil(latency / dt)``, except that a ratio within a relative ``1e-9``
+    of a whole number is that number, so exact multiples map exactly even
+    when floating point says otherwise.
+
+    >>> delay_iterations(10.0, 1.0), delay_iterations(0.3, 0.1), delay_iterations(2.5, 1.0)
+    (10, 3, 3)
+    >>> delay_iterations(0.0, 0.5)
+    0
+    """
+    if not (latency >= 0 and math.isfinite(latency)):
+        raise ValueError(f"latency must be finite and >= 0 seconds, got {latency!r}")
+    if not (dt > 0 and math.isfinite(dt)):
+        raise ValueError(f"dt must be finite and > 0 seconds, got {dt!r}")
+    ratio = latency / dt
+    whole = round(ratio)
+    if abs(ratio - whole) <= EXACT * max(1.0, whole):
+        return int(whole)
+    return math.ceil(ratio)
+
+
+class Delivery(simpy.events.Event):
+    """An event, triggered on creation, processed ``delay`` iterations later before
+    any normal event of that time.
+
+    It is a :class:`simpy.events.Timeout` with urgent priority: a channel
+    uses one per arrival iteration to deliver all its messages due then.
+    """
+
+    def __init__(self, env: simpy.Environment, delay: int, callback: Callable):
+        self.env = env
+        self.callbacks = [callback]
+        self._value = None
+        self._ok = True
+        env.schedule(self, URGENT, delay)
+
+
+class Scheduler:
+    """Drives the send, deliver and update phases of ``iterations`` iterations.
+
+    Agents wait on :attr:`sending` and :attr:`updating`, two events shared by
+    all agents that the scheduler replaces every iteration, so that waking
+    ``N`` agents costs one event, not ``N``.
+
+    Parameters
+    ----------
+    env : simpy.Environment
+        Its clock counts iterations.
+    dt : float
+        Seconds per iteration.
+    iterations : int
+        Number of updates to run: states ``x(0) .. x(iterations)``.
+    observe : callable, optional
+        Called as ``observe(k)`` once ``x(k)`` is known by every agent, for
+        ``k = 1 .. iterations``.
+    """
+
+    def __init__(
+        self,
+        env: simpy.Environment,
+        dt: float,
+        iterations: int,
+        observe: Callable[[int], None] | None = None,
+    ):
+        self.env = env
+        self.dt = dt
+        self.iterations = iterations
+        self.observe = observe
+        self.sending = env.event()
+        self.updating = env.event()
+        self.process = env.process(self._drive())
+
+    def delay(self, latency: float) -> int:
+        """Iterations of delay for ``latency`` seconds (:func:`delay_iterations`)."""
+        return delay_iterations(latency, self.dt)
+
+    def seconds(self, k: float) -> float:
+        """Simulated time of iteration ``k``, in seconds."""
+        return k * self.dt
+
+    def _drive(self):
+        env = self.env
+        yield env.timeout(0)  # let agents started after the scheduler wait on phase 0
+        for k in range(self.iterations):
+            phase, self.sending = self.sending, env.event()
+            phase.succeed(k)
+            yield env.timeout(0)  # after the sends and the urgent deliveries of time k
+            phase, self.updating = self.updating, env.event()
+            phase.succeed(k)
+            yield env.timeout(0)  # after every agent's update
+            if self.observe is not None:
+                self.observe(k + 1)
+            if k + 1 < self.iterations:
+                yield env.timeout(1)

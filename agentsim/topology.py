@@ -1,0 +1,276 @@
+"""Graphs of a clustered network: follower graphs and the leader graph sequence.
+
+Follower graphs are built on local indices ``0..n_a-1`` (the followers of one
+cluster, in agent order); leader graphs on cluster indices ``0..r-1``.  Every
+random draw comes from a :class:`numpy.random.Generator` passed in explicitly,
+so the same seed gives the same graphs whatever networkx version is installed:
+networkx is used for structure and connectivity, never for randomness.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+
+from agentsim.errors import NetworkError
+
+__all__ = [
+    "LeaderSchedule",
+    "complete_graph",
+    "edges_graph",
+    "erdos_renyi_graph",
+    "follower_graph",
+    "geometric_graph",
+    "leader_schedule",
+    "path_graph",
+    "ring_graph",
+    "star_graph",
+    "static_graph",
+]
+
+STATIC_LEADER_GRAPHS = ("path", "ring", "complete", "star")
+
+
+def ring_graph(n: int, neighbors: int = 2) -> nx.Graph:
+    """Ring in which every node is linked to its ``neighbors`` nearest nodes.
+
+    ``neighbors / 2`` on each side (the paper's Section IV-A uses 2).  When
+    ``neighbors >= n - 1`` every node is linked to every other one.
+
+    >>> sorted(ring_graph(5).edges())
+    [(0, 1), (0, 4), (1, 2), (2, 3), (3, 4)]
+    """
+    if neighbors < 2 or neighbors % 2:
+        raise NetworkError(f"ring neighbors must be even and >= 2, got {neighbors!r}")
+    g = nx.empty_graph(n)
+    if n <= 1:
+        return g
+    for offset in range(1, min(neighbors // 2, n // 2) + 1):
+        g.add_edges_from((i, (i + offset) % n) for i in range(n) if (i + offset) % n != i)
+    return g
+
+
+def complete_graph(n: int) -> nx.Graph:
+    """Every node linked to every other node."""
+    return nx.complete_graph(n)
+
+
+def path_graph(n: int) -> nx.Graph:
+    """Nodes ``0 - 1 - ... - n-1`` in a line."""
+    return nx.path_graph(n)
+
+
+def star_graph(n: int) -> nx.Graph:
+    """Node 0 linked to every other node, and no other edge.
+
+    >>> sorted(star_graph(4).edges())
+    [(0, 1), (0, 2), (0, 3)]
+    """
+    g = nx.empty_graph(n)
+    g.add_edges_from((0, i) for i in range(1, n))
+    return g
+
+
+def edges_graph(n: int, edges: Iterable[Sequence[int]]) -> nx.Graph:
+    """Graph on nodes ``0..n-1`` with exactly the given undirected edges."""
+    g = nx.empty_graph(n)
+    for i, j in edges:
+        if not (0 <= i < n and 0 <= j < n) or i == j:
+            raise NetworkError(f"edge {[i, j]!r} is not a pair of distinct nodes in 0..{n - 1}")
+        g.add_edge(i, j)
+    return g
+
+
+def geometric_graph(
+    n: int, radius: float, rng: np.random.Generator, max_tries: int = 100
+) -> nx.Graph:
+    """Connected random geometric graph in the unit square (Section IV-B).
+
+    Positions are uniform in ``[0, 1]^2``; two nodes are linked when their
+    distance is at most ``radius``.  The draw is repeated until the graph is
+    connected; positions are kept as the node attribute ``"pos"``.
+
+    Raises
+    ------
+    NetworkError
+        When ``max_tries`` draws gave no connected graph.
+    """
+    for _ in range(max_tries):
+        pos = rng.uniform(0.0, 1.0, size=(n, 2))
+        dist = np.linalg.norm(pos[:, None, :] - pos[None, :, :], axis=-1)
+        i, j = np.nonzero(np.triu(dist <= radius, k=1))
+        g = nx.empty_graph(n)
+        g.add_edges_from(zip(i.tolist(), j.tolist(), strict=True))
+        if n <= 1 or nx.is_connected(g):
+            nx.set_node_attributes(g, {k: tuple(p) for k, p in enumerate(pos.tolist())}, "pos")
+            return g
+    raise NetworkError(
+        f"no connected geometric graph of {n} nodes with radius {radius!r} in {max_tries} "
+        "draws; raise the radius or max_tries"
+    )
+
+
+def erdos_renyi_graph(
+    n: int, p: float, rng: np.random.Generator, max_tries: int = 100
+) -> nx.Graph:
+    """Connected G(n, p) graph: each pair linked with probability ``p``, redrawn until connected.
+
+    Raises
+    ------
+    NetworkError
+        When ``max_tries`` draws gave no connected graph.
+    """
+    for _ in range(max_tries):
+        i, j = np.nonzero(np.triu(rng.random((n, n)) < p, k=1))
+        g = nx.empty_graph(n)
+        g.add_edges_from(zip(i.tolist(), j.tolist(), strict=True))
+        if n <= 1 or nx.is_connected(g):
+            return g
+    raise NetworkError(
+        f"no connected Erdos-Renyi graph of {n} nodes with p = {p!r} in {max_tries} draws; "
+        "raise p or max_tries"
+    )
+
+
+def static_graph(kind: str, n: int) -> nx.Graph:
+    """One of the deterministic graphs by name: ``path``, ``ring``, ``complete``, ``star``."""
+    builders = {
+        "path": path_graph,
+        "ring": lambda m: ring_graph(m, 2),
+        "complete": complete_graph,
+        "star": star_graph,
+    }
+    if kind not in builders:
+        raise NetworkError(f"unknown graph {kind!r}; valid: {', '.join(builders)}")
+    return builders[kind](n)
+
+
+def follower_graph(
+    kind: str,
+    n: int,
+    rng: np.random.Generator,
+    *,
+    neighbors: int = 2,
+    radius: float = 0.3,
+    p: float = 0.5,
+    edges: Sequence[Sequence[int]] = (),
+    max_tries: int = 100,
+) -> nx.Graph:
+    """Build one cluster's follower graph ``G_a`` on local indices ``0..n-1``.
+
+    ``kind`` is ``ring`` (``neighbors``), ``geometric`` (``radius``,
+    ``max_tries``), ``complete``, ``path``, ``erdos_renyi`` (``p``,
+    ``max_tries``) or ``edges`` (``edges``).  Only the random kinds draw
+    from ``rng``.
+
+    >>> follower_graph("path", 3, None).number_of_edges()
+    2
+    """
+    if kind == "ring":
+        return ring_graph(n, neighbors)
+    if kind == "geometric":
+        return geometric_graph(n, radius, rng, max_tries)
+    if kind == "erdos_renyi":
+        return erdos_renyi_graph(n, p, rng, max_tries)
+    if kind == "edges":
+        return edges_graph(n, edges)
+    if kind in ("complete", "path"):
+        return static_graph(kind, n)
+    raise NetworkError(
+        f"unknown follower graph {kind!r}; valid: ring, geometric, complete, path, "
+        "erdos_renyi, edges"
+    )
+
+
+@dataclass(frozen=True)
+class LeaderSchedule:
+    """The leader graph ``G_C(k)`` for every iteration ``k``.
+
+    Attributes
+    ----------
+    graphs : tuple of networkx.Graph
+        The distinct graphs, on cluster indices ``0..r-1``.
+    at : numpy.ndarray of int, shape (iterations,)
+        ``graphs[at[k]]`` is the leader graph used by the update at iteration ``k``.
+    labels : tuple of str
+        A short description of each graph, for messages (``"graphs[1] = 'path'"``).
+    """
+
+    graphs: tuple[nx.Graph, ...]
+    at: np.ndarray
+    labels: tuple[str, ...]
+
+    def union(self) -> nx.Graph:
+        """Every leader pair linked at some iteration: who sends to whom."""
+        g = nx.empty_graph(self.graphs[0].number_of_nodes())
+        for h in self.graphs:
+            g.add_edges_from(h.edges())
+        return g
+
+    def iterations_of(self, index: int) -> np.ndarray:
+        """The iterations that use ``graphs[index]``."""
+        return np.flatnonzero(self.at == index)
+
+
+def leader_schedule(
+    kind: str,
+    r: int,
+    iterations: int,
+    rng: np.random.Generator,
+    *,
+    edges: Sequence[Sequence[int]] | None = None,
+    graphs: Sequence[str] = (),
+    period: int = 1,
+    p: float = 0.5,
+    max_tries: int = 100,
+) -> LeaderSchedule:
+    """Build the leader graph sequence of a run.
+
+    Parameters
+    ----------
+    kind : str
+        ``path``, ``ring``, ``complete``, ``star`` or ``edges`` (static);
+        ``switching`` (the named ``graphs``, each held ``period`` iterations,
+        cycling); ``random`` (a fresh connected G(r, p) every ``period``
+        iterations, drawn from ``rng``).
+    r : int
+        Number of leaders (clusters).
+    iterations : int
+        Length of the run, in iterations.
+
+    >>> s = leader_schedule("switching", 3, 5, None, graphs=["path", "complete"], period=2)
+    >>> s.at.tolist(), s.labels
+    ([0, 0, 1, 1, 0], ("graphs[0] = 'path'", "graphs[1] = 'complete'"))
+    """
+    if kind in STATIC_LEADER_GRAPHS:
+        return LeaderSchedule((static_graph(kind, r),), np.zeros(iterations, int), (repr(kind),))
+    if kind == "edges":
+        g = edges_graph(r, edges or ())
+        return LeaderSchedule((g,), np.zeros(iterations, int), ("edges",))
+    if kind == "switching":
+        built = tuple(static_graph(name, r) for name in graphs)
+        at = (np.arange(iterations) // period) % len(built)
+        labels = tuple(f"graphs[{i}] = {name!r}" for i, name in enumerate(graphs))
+        return LeaderSchedule(built, at, labels)
+    if kind == "random":
+        blocks = -(-iterations // period)
+        distinct: dict[frozenset, int] = {}
+        drawn: list[nx.Graph] = []
+        block_index = np.empty(blocks, int)
+        for b in range(blocks):
+            g = erdos_renyi_graph(r, p, rng, max_tries)
+            key = frozenset(frozenset(e) for e in g.edges())
+            if key not in distinct:
+                distinct[key] = len(drawn)
+                drawn.append(g)
+            block_index[b] = distinct[key]
+        at = block_index[np.arange(iterations) // period]
+        labels = tuple(f"random draw {i}" for i in range(len(drawn)))
+        return LeaderSchedule(tuple(drawn), at, labels)
+    raise NetworkError(
+        f"unknown leader graph {kind!r}; valid: path, ring, complete, star, edges, "
+        "switching, random"
+    )
