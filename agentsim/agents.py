@@ -168,5 +168,7 @@ class Leader(Agent):
 
     def update(self, k: int) -> np.ndarray:
         p = self.graph_at[k]
-        mix = self.self_weights[p] * self.state(k - self.self_delay) + self.weights[p] @ self.received
+        mix = (
+            self.self_weights[p] * self.state(k - self.self_delay) + self.weights[p] @ self.received
+        )
         return (1.0 - self.beta) * self.state(k) + self.beta * mix

@@ -139,7 +139,7 @@ class Channel:
         self._due: dict[int, list[Message]] = {}
 
     def send(self, message: Message) -> None:
-        """Put ``message`` on the channel; it is delivered ``delay`` iterations after it was sent."""
+        """Put ``message`` on the channel, for delivery ``delay`` iterations after it was sent."""
         route = self.routes.get(message.sender)
         if route is None:
             raise KeyError(f"channel {self.name!r} has no route from agent {message.sender}")

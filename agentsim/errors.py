@@ -12,10 +12,10 @@ import difflib
 from collections.abc import Iterable
 
 __all__ = [
+    "MISSING",
     "AgentsimError",
     "AssumptionError",
     "AssumptionWarning",
-    "MISSING",
     "NetworkError",
     "OutputError",
     "ScenarioError",

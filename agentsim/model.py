@@ -14,22 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from agentsim.network import Network, build_network, check_assumptions
-from agentsim.scenario import Scenario
+from agentsim.scenario import CLUSTER_GRAPHS, LEADER_GRAPHS, Scenario
 from agentsim.scheduler import delay_iterations
 
 __all__ = ["Model", "build_model"]
-
-_FOLLOWER_PARAMS = {
-    "ring": ("neighbors",),
-    "geometric": ("radius", "max_tries"),
-    "erdos_renyi": ("p", "max_tries"),
-    "edges": ("edges",),
-}
-_LEADER_PARAMS = {
-    "edges": ("edges",),
-    "switching": ("graphs", "period"),
-    "random": ("p", "period", "max_tries"),
-}
 
 
 @dataclass(frozen=True)
@@ -123,16 +111,20 @@ def build_model(scenario: Scenario) -> Model:
     network = build_network(
         c.sizes,
         c.graph,
-        _params(c, _FOLLOWER_PARAMS),
+        _params(c, CLUSTER_GRAPHS),
         c.weights,
         lead.graph,
-        _params(lead, _LEADER_PARAMS),
+        _params(lead, LEADER_GRAPHS),
         lead.weights,
         scenario.time.iterations,
         network_rng,
     )
     violations = check_assumptions(
-        network, c.weights, lead.weights, allow=scenario.allow_assumption_violations
+        network,
+        c.weights,
+        lead.weights,
+        allow=scenario.allow_assumption_violations,
+        source=scenario.source,
     )
     init = scenario.initial
     if init.values is not None:

@@ -135,7 +135,7 @@ def assumption_problems(network: Network, follower_rule: str, leader_rule: str) 
         where = f"cluster {a} (weights = {follower_rule!r})"
         if g.number_of_nodes() >= 2 and not nx.is_connected(g):
             problems.append(f"Assumption 1: {where}: follower graph is not connected")
-        problems.extend(f"Assumption 1: {where}: W is {p}" for p in weight_problems(m))
+        problems.extend(f"Assumption 1: {where}: W_a {p}" for p in weight_problems(m))
     sched = network.schedule
     for p, (g, m) in enumerate(zip(sched.graphs, network.leader_weights, strict=True)):
         its = sched.iterations_of(p)
@@ -145,25 +145,29 @@ def assumption_problems(network: Network, follower_rule: str, leader_rule: str) 
         if not nx.is_connected(g):
             problems.append(f"Assumption 3: {where}: not connected")
         problems.extend(
-            f"Assumption 2: {where} (weights = {leader_rule!r}): V is {q}"
-            for q in weight_problems(m)
+            f"Assumption 2: {where} (weights = {leader_rule!r}): V {q}" for q in weight_problems(m)
         )
     return problems
 
 
 def check_assumptions(
-    network: Network, follower_rule: str, leader_rule: str, allow: bool = False
+    network: Network,
+    follower_rule: str,
+    leader_rule: str,
+    allow: bool = False,
+    source: str = "<scenario>",
 ) -> list[str]:
     """Raise :class:`AssumptionError` on any violation, or warn when ``allow`` is set.
 
+    Messages start with ``source``, the scenario the network came from.
     Returns the list of violations (empty when the network satisfies all three).
     """
-    problems = assumption_problems(network, follower_rule, leader_rule)
+    problems = [f"{source}: {p}" for p in assumption_problems(network, follower_rule, leader_rule)]
     if problems and not allow:
         more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
+        hint = " (metropolis weights are valid on any graph)" if "weights =" in problems[0] else ""
         raise AssumptionError(
-            f"{problems[0]}{more}; use metropolis weights or set "
-            "allow_assumption_violations = true"
+            f"{problems[0]}{more}{hint}; set allow_assumption_violations = true to simulate anyway"
         )
     for p in problems:
         warnings.warn(p, AssumptionWarning, stacklevel=2)

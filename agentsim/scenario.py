@@ -14,7 +14,7 @@ import math
 import os
 import tomllib
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, NoReturn
 
 from agentsim.errors import MISSING, ScenarioError, did_you_mean
@@ -213,17 +213,17 @@ class Scenario:
             "description": self.description,
             "seed": self.seed,
             "allow_assumption_violations": self.allow_assumption_violations,
-            "time": {"dt": self.time.dt, "iterations": self.time.iterations},
-            "algorithm": {
-                "gamma": self.algorithm.gamma,
-                "beta": self.algorithm.beta,
-                "self_term": self.algorithm.self_term,
-            },
+            "time": _plain(self.time),
+            "algorithm": _plain(self.algorithm),
             "initial": initial,
             "clusters": clusters,
             "leaders": leaders,
-            "metrics": {"tolerance": self.metrics.tolerance},
+            "metrics": _plain(self.metrics),
         }
+
+
+def _plain(spec: Any) -> dict[str, Any]:
+    return {f.name: getattr(spec, f.name) for f in fields(spec)}
 
 
 def _lists(value: Any) -> Any:
@@ -370,7 +370,8 @@ class _Table:
             users = [g for g, params in kinds.items() if k in params]
             if users and graph not in users:
                 only = " or ".join(f"graph = {g!r}" for g in users)
-                self.ctx.fail(self.key(k), value, f"applies only to {only}, not {graph!r}")
+                problem = f"applies only to {only} ({self.key('graph')} is {graph!r})"
+                self.ctx.fail(self.key(k), value, problem)
         return graph
 
 
@@ -465,7 +466,8 @@ def _initial(ctx: _Ctx, t: _Table, n_agents: int) -> InitialSpec:
         low = t.number("low", -4.0, bool, "")
         high = t.number("high", 4.0, bool, "")
         if not low < high:
-            ctx.fail("initial.high", high, f"must be greater than initial.low = {low}")
+            raw_high = t.get("high", high)
+            ctx.fail("initial.high", raw_high, f"must be greater than initial.low = {low}")
         return InitialSpec(low, high, t.integer("dim", 1, lambda n: n >= 1, ">= 1"))
     for k in ("low", "high"):
         if k in t.data:
@@ -515,6 +517,9 @@ def _split_override(text: str, source: str) -> tuple[str, Any]:
             raise _unknown(source, key, value, TOP_KEYS + tuple(SECTIONS))
     elif section not in SECTIONS:
         raise _unknown(source, section, value, tuple(SECTIONS))
+    elif "." in sub:
+        problem = f"a key is KEY or SECTION.KEY, e.g. {section}.{SECTIONS[section][0]}"
+        raise ScenarioError(source, key, value, problem)
     elif sub not in SECTIONS[section]:
         raise _unknown(source, key, value, SECTIONS[section])
     return key, value

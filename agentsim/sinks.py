@@ -27,7 +27,7 @@ class Sink:
         """Called once before iteration 0."""
 
     def iteration(self, k: int, x: np.ndarray, measures: dict[str, float]) -> None:
-        """Called with ``x(k)`` (shape ``(N, dim)``) and its measures, for ``k = 0 .. iterations``."""
+        """Called with ``x(k)``, shape ``(N, dim)``, and its measures, for ``k = 0..iterations``."""
 
     def finish(self, result: Result) -> None:
         """Called once after the last iteration, with the whole run."""

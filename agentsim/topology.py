@@ -113,9 +113,7 @@ def geometric_graph(
     )
 
 
-def erdos_renyi_graph(
-    n: int, p: float, rng: np.random.Generator, max_tries: int = 100
-) -> nx.Graph:
+def erdos_renyi_graph(n: int, p: float, rng: np.random.Generator, max_tries: int = 100) -> nx.Graph:
     """Connected G(n, p) graph: each pair linked with probability ``p``, redrawn until connected.
 
     Raises

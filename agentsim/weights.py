@@ -41,7 +41,7 @@ def metropolis_weights(g: nx.Graph) -> np.ndarray:
 
 
 def paper_weights(g: nx.Graph) -> np.ndarray:
-    """The rule of the paper's Section IV-A: ``w_ij = 1 / (|N_i| + 1)`` for ``j`` in ``N_i`` and ``j = i``.
+    """The rule of the paper's Section IV-A: ``w_ij = 1 / (|N_i| + 1)`` for ``j`` in ``N_i + {i}``.
 
     Row stochastic always, but doubly stochastic only on regular graphs: on
     any other graph it violates Assumption 1.
@@ -76,21 +76,21 @@ def weight_problems(m: np.ndarray) -> list[str]:
     problem, with the worst offending value.
 
     >>> weight_problems(paper_weights(nx.path_graph(3)))
-    ['not symmetric (|w_ij - w_ji| up to 0.1667)', 'column sums range 0.8333..1.333, not 1']
+    ['is not symmetric (|w_ij - w_ji| up to 0.1667)', 'has column sums 0.8333..1.333, not 1']
     """
     problems = []
     if m.size == 0:
         return problems
     if (m < -TOLERANCE).any():
-        problems.append(f"negative weight {m.min():.4g}")
+        problems.append(f"has a negative weight {m.min():.4g}")
     asym = np.abs(m - m.T).max()
     if asym > TOLERANCE:
-        problems.append(f"not symmetric (|w_ij - w_ji| up to {asym:.4g})")
+        problems.append(f"is not symmetric (|w_ij - w_ji| up to {asym:.4g})")
     for axis, what in ((1, "row"), (0, "column")):
         sums = m.sum(axis=axis)
         if np.abs(sums - 1.0).max() > TOLERANCE:
-            problems.append(f"{what} sums range {sums.min():.4g}..{sums.max():.4g}, not 1")
+            problems.append(f"has {what} sums {sums.min():.4g}..{sums.max():.4g}, not 1")
     diag = np.diag(m)
     if (diag <= 0).any():
-        problems.append(f"diagonal not positive (smallest {diag.min():.4g})")
+        problems.append(f"has a diagonal entry {diag.min():.4g}, not positive")
     return problems

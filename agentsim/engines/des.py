@@ -86,7 +86,14 @@ def run(model: Model, sink: Sink | None = None) -> Result:
                 gamma=model.gamma,
             )
         peers = sorted(net.schedule.union().neighbors(a))
-        out = [c for c, rx in ((cluster_channels[a], cluster_receivers[a]), (leader_channel, leader_receivers)) if rx[int(leaders[a])]]
+        out = [
+            c
+            for c, rx in (
+                (cluster_channels[a], cluster_receivers[a]),
+                (leader_channel, leader_receivers),
+            )
+            if rx[int(leaders[a])]
+        ]
         Leader(
             int(leaders[a]),
             scheduler,

@@ -1,0 +1,161 @@
+"""The command line: summaries, outputs, and one-line errors with exit status 2."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from agentsim import output
+from agentsim.cli import main
+
+ROOT = Path(__file__).resolve().parent.parent
+SMALL = ROOT / "scenarios" / "paper_small.toml"
+
+TINY = """
+name = "tiny"
+seed = 5
+[time]
+iterations = 30
+[clusters]
+count = 2
+size = 4
+graph = "path"
+latency = 1.0
+[leaders]
+graph = "path"
+latency = 3.0
+"""
+
+
+@pytest.fixture
+def tiny(tmp_path: Path) -> Path:
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY)
+    return path
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "agentsim.cli", *args], capture_output=True, text=True, cwd=ROOT
+    )
+
+
+def test_run_prints_summary_with_delays_and_times(tiny, capsys):
+    assert main(["run", str(tiny)]) == 0
+    out = capsys.readouterr().out
+    assert "8 agents, 2 clusters, delays 3 (leaders) / 1, 1 (clusters) iterations" in out
+    for name in ("intra", "leaders", "global"):
+        assert any(line.startswith(name) for line in out.splitlines())
+    assert "messages" in out and "wall" in out
+
+
+def test_check_describes_without_simulating(tiny, capsys, monkeypatch):
+    import agentsim.cli as cli
+
+    def boom(*a, **k):
+        raise AssertionError("check must not simulate")
+
+    monkeypatch.setattr(cli, "simulate", boom)
+    assert main(["check", str(tiny), "--set", "leaders.latency=2.5"]) == 0
+    out = capsys.readouterr().out
+    assert "8 in 2 clusters" in out
+    assert "tau = 2.5 s -> 3 iterations" in out
+    assert "assumptions 1-3 hold" in out
+
+
+def test_out_writes_the_three_files(tiny, tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", str(tiny), "--engine", "matrix", "--out", str(out)]) == 0
+    traj = np.load(out / "trajectory.npz")
+    assert traj["x"].shape == (31, 8, 1) and traj["x"].dtype == np.float64
+    np.testing.assert_array_equal(traj["t"], np.arange(31.0))
+    np.testing.assert_array_equal(traj["cluster"], [0, 0, 0, 0, 1, 1, 1, 1])
+    np.testing.assert_array_equal(traj["leaders"], [0, 4])
+    net = np.load(out / "network.npz")
+    assert net["W"].shape == (8, 8) and not net["W"][[0, 4]].any() and not net["W"][:, [0, 4]].any()
+    np.testing.assert_allclose(net["W"][1:4, 1:4].sum(axis=1), 1.0)
+    assert net["V"].shape == (1, 2, 2) and net["V_at"].shape == (30,)
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["engine"] == "matrix" and summary["seed"] == 5
+    assert summary["scenario"]["clusters"]["latency"] == [1.0, 1.0]
+    assert summary["delays_iterations"] == {
+        "clusters": [1, 1],
+        "leaders": 3,
+        "cluster_self": [1, 1],
+        "leader_self": 3,
+    }
+    final = summary["measures"]["global"]["final"]
+    assert final == pytest.approx(float(np.ptp(traj["x"][-1])), abs=1e-15)
+    assert summary["messages"] is None  # the matrix engine passes no messages
+    assert sorted(p.name for p in out.iterdir()) == [
+        "network.npz",
+        "summary.json",
+        "trajectory.npz",
+    ]
+
+
+def test_des_summary_counts_messages(tiny, tmp_path, capsys):
+    assert main(["run", str(tiny), "--out", str(tmp_path)]) == 0
+    m = json.loads((tmp_path / "summary.json").read_text())["messages"]
+    assert m["sent"] == m["delivered"] + m["in_flight"] and m["delivered"] > 0
+
+
+def test_failed_write_leaves_no_file(tiny, tmp_path, monkeypatch, capsys):
+    calls = []
+    real = output._json
+
+    def failing_json(data):
+        def write(f):
+            calls.append(1)
+            f.write(b'{"half": ')
+            raise OSError(28, "No space left on device")
+
+        return write
+
+    monkeypatch.setattr(output, "_json", failing_json)
+    out = tmp_path / "out"
+    assert main(["run", str(tiny), "--out", str(out)]) == 2
+    assert calls and list(out.iterdir()) == []
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "No space left on device" in err[0]
+    monkeypatch.setattr(output, "_json", real)
+
+
+@pytest.mark.parametrize(
+    ("args", "expect"),
+    [
+        (["run", "missing.toml"], "missing.toml: no such scenario file"),
+        (["run", "{small}", "--set", "algorithm.gamma=2"], "algorithm.gamma = 2"),
+        (["run", "{small}", "--set", "leaders.latncy=3"], "did you mean 'latency'"),
+        (["run", "{small}", "--set", "nokey"], "expected KEY=VALUE"),
+        (["check", "{small}", "--set", "leaders.graph=path"], "Assumption 2"),
+        (["run", "{small}", "--set", "time.dt=nan"], "time.dt"),
+        (["run", "{small}", "--out", "/proc/agentsim-cannot-write"], "cannot"),
+    ],
+)
+def test_user_errors_are_one_line_and_exit_2(args, expect):
+    args = [a.replace("{small}", str(SMALL)) for a in args]
+    done = run_cli(*args)
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1, done.stderr
+    assert lines[0].startswith("agentsim: error: ") and expect in lines[0]
+    assert "Traceback" not in done.stderr
+
+
+def test_allowed_violation_is_a_warning_and_runs(capsys):
+    over = ["--set", "leaders.graph=path", "--set", "allow_assumption_violations=true"]
+    assert main(["run", str(SMALL), "--set", "time.iterations=5", *over]) == 0
+    err = capsys.readouterr().err
+    assert "agentsim: warning: " in err and "Assumption 2" in err
+
+
+def test_every_command_has_help():
+    for args in (["--help"], ["run", "--help"], ["check", "--help"]):
+        done = run_cli(*args)
+        assert done.returncode == 0 and "usage: agentsim" in done.stdout

@@ -1,0 +1,249 @@
+"""The two engines against each other and against MODEL.md's update equations written out literally."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from agentsim import build_model, load_scenario, parse_scenario, simulate
+from agentsim.sinks import Sink
+
+SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
+AGREE = 1e-12
+
+
+def reference(model) -> np.ndarray:
+    """MODEL.md's equations with a full history and explicit loops: slow, obviously right."""
+    net = model.network
+    n, big_k = net.n_agents, model.iterations
+    x = np.empty((big_k + 1, n, model.dim))
+    x[0] = model.initial
+
+    def at(t, i):
+        return x[max(t, 0), i]
+
+    leaders = net.leaders
+    for k in range(big_k):
+        for a in range(net.n_clusters):
+            ids = net.followers(a)
+            w = net.follower_weights[a]
+            d, s = model.cluster_delay[a], model.cluster_self_delay[a]
+            for li, i in enumerate(ids):
+                mix = w[li, li] * at(k - s, i)
+                for lj in net.follower_graphs[a].neighbors(li):
+                    mix = mix + w[li, lj] * at(k - d, ids[lj])
+                x[k + 1, i] = (1 - model.gamma) * mix + model.gamma * at(k - d, leaders[a])
+            v = net.leader_weights[net.schedule.at[k]]
+            g = net.schedule.graphs[net.schedule.at[k]]
+            d, s = model.leader_delay, model.leader_self_delay
+            mix = v[a, a] * at(k - s, leaders[a])
+            for b in g.neighbors(a):
+                mix = mix + v[a, b] * at(k - d, leaders[b])
+            x[k + 1, leaders[a]] = (1 - model.beta) * x[k, leaders[a]] + model.beta * mix
+    return x
+
+
+def small(**over) -> dict:
+    data = {
+        "name": "t",
+        "seed": 3,
+        "time": {"iterations": 40},
+        "clusters": {"count": 3, "size": 5},
+        "leaders": {"graph": "path", "latency": 3.0},
+    }
+    for section, values in over.items():
+        if isinstance(values, dict):
+            data.setdefault(section, {}).update(values)
+        else:
+            data[section] = values
+    if "sizes" in data["clusters"]:
+        del data["clusters"]["size"]
+    return data
+
+
+def max_diff(model) -> tuple[float, float]:
+    des = simulate(model, "des").x
+    mat = simulate(model, "matrix").x
+    return float(np.abs(des - mat).max()), float(np.abs(des - reference(model)).max())
+
+
+@pytest.mark.parametrize("self_term", ["delayed", "fresh"])
+@pytest.mark.parametrize("tau", [0, 1, 10, 20])
+@pytest.mark.parametrize("tau_a", [0, 2, 15])
+def test_engines_agree_on_paper_small_network(self_term, tau, tau_a):
+    scenario = load_scenario(
+        SCENARIOS / "paper_small.toml",
+        [
+            f"algorithm.self_term={self_term}",
+            f"leaders.latency={tau}",
+            f"clusters.latency={tau_a}",
+            "time.iterations=120",
+        ],
+    )
+    model = build_model(scenario)
+    des, mat = simulate(model, "des"), simulate(model, "matrix")
+    assert np.abs(des.x - mat.x).max() <= AGREE
+    assert des.times() == mat.times()
+
+
+@pytest.mark.parametrize("self_term", ["delayed", "fresh"])
+@pytest.mark.parametrize("tau", [0, 1, 10, 20])
+@pytest.mark.parametrize("tau_a", [0, 2, 15])
+def test_engines_agree_on_paper_large_network(self_term, tau, tau_a):
+    scenario = load_scenario(
+        SCENARIOS / "paper_large.toml",
+        [
+            f"algorithm.self_term={self_term}",
+            f"leaders.latency={tau}",
+            f"clusters.latency={tau_a}",
+            "time.iterations=60",
+        ],
+    )
+    model = build_model(scenario)
+    assert np.abs(simulate(model, "des").x - simulate(model, "matrix").x).max() <= AGREE
+
+
+@pytest.mark.parametrize(
+    "over",
+    [
+        {"time": {"dt": 0.5}, "leaders": {"latency": 2.3}, "clusters": {"latency": 0.7}},
+        {"time": {"dt": 0.1}, "leaders": {"latency": 0.3}, "clusters": {"latency": [0.1, 0.25, 0]}},
+        {"leaders": {"graph": "switching", "graphs": ["path", "complete", "star"], "period": 3}},
+        {"leaders": {"graph": "random", "p": 0.5, "period": 2}, "clusters": {"count": 5}},
+        {"initial": {"dim": 3}},
+        {"initial": {"dim": 3}, "algorithm": {"self_term": "fresh"}},
+        {"clusters": {"sizes": [1, 2, 6]}},
+        {"clusters": {"graph": "geometric", "radius": 0.8, "latency": [0, 2, 5]}},
+        {"clusters": {"count": 1}},
+    ],
+    ids=[
+        "latency-not-multiple",
+        "dt-0.1-per-cluster",
+        "switching",
+        "random",
+        "dim3",
+        "dim3-fresh",
+        "tiny-clusters",
+        "geometric-per-cluster",
+        "one-cluster",
+    ],
+)
+def test_engines_agree_with_each_other_and_the_equations(over):
+    model = build_model(parse_scenario(small(**over)))
+    engines, literal = max_diff(model)
+    assert engines <= AGREE
+    assert literal <= AGREE
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    sizes=st.lists(st.integers(1, 6), min_size=1, max_size=4),
+    tau=st.floats(0, 6, allow_nan=False),
+    tau_a=st.floats(0, 4, allow_nan=False),
+    dt=st.sampled_from([0.5, 1.0, 2.0]),
+    beta=st.floats(0.01, 1.0),
+    gamma=st.floats(0.01, 1.0),
+    self_term=st.sampled_from(["delayed", "fresh"]),
+    leader_graph=st.sampled_from(["path", "ring", "complete", "star"]),
+    dim=st.integers(1, 3),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_engines_agree_on_generated_scenarios(
+    sizes, tau, tau_a, dt, beta, gamma, self_term, leader_graph, dim, seed
+):
+    data = {
+        "name": "gen",
+        "seed": seed,
+        "time": {"dt": dt, "iterations": 25},
+        "algorithm": {"beta": beta, "gamma": gamma, "self_term": self_term},
+        "initial": {"dim": dim},
+        "clusters": {"sizes": sizes, "graph": "path", "latency": tau_a},
+        "leaders": {"graph": leader_graph, "latency": tau},
+    }
+    model = build_model(parse_scenario(data))
+    engines, literal = max_diff(model)
+    assert engines <= AGREE
+    assert literal <= AGREE
+    # Eq. (9): every state stays in the hull of the initial values (per component).
+    x = simulate(model, "matrix").x
+    lo, hi = model.initial.min(axis=0), model.initial.max(axis=0)
+    assert (x >= lo - 1e-12).all() and (x <= hi + 1e-12).all()
+
+
+def test_uniform_delay_uses_exactly_the_value_d_iterations_old():
+    """A leader of a 2-cluster network with beta = 1, fresh term, sees x_b(k - d) exactly."""
+    data = small(
+        clusters={"count": 2, "size": 1},
+        leaders={"graph": "path", "latency": 4.0},
+        algorithm={"beta": 1.0, "self_term": "fresh"},
+        initial={"values": [0.0, 1.0]},
+        time={"iterations": 12},
+    )
+    model = build_model(parse_scenario(data))
+    x = simulate(model, "des").x[:, :, 0]
+    # v = [[1/2, 1/2], [1/2, 1/2]]: x_a(k+1) = x_a(k)/2 + x_b(k-4)/2, x_b(t <= 0) = initial.
+    expect = np.zeros((13, 2))
+    expect[0] = [0.0, 1.0]
+    for k in range(12):
+        old = expect[max(k - 4, 0)]
+        expect[k + 1] = 0.5 * expect[k] + 0.5 * old[::-1]
+    np.testing.assert_allclose(x, expect, rtol=0, atol=1e-15)
+
+
+def test_message_counts_follow_the_wiring():
+    data = small(
+        clusters={"count": 2, "size": 4, "graph": "path", "latency": 2.0},
+        leaders={"graph": "path", "latency": 5.0},
+        time={"iterations": 10},
+    )
+    result = simulate(build_model(parse_scenario(data)), "des")
+    # Per iteration: followers of a 3-path send 1 + 2 + 1 = 4, leader to 3 followers,
+    # so 7 per cluster, plus 1 per leader to the other leader.
+    assert result.messages["sent"] == 10 * (2 * 7 + 2)
+    # Sent at k, usable at k + d, delivered only when k + d <= 9 (the last update).
+    assert result.messages["delivered"] == 8 * 2 * 7 + 5 * 2
+    assert result.messages["in_flight"] == result.messages["sent"] - result.messages["delivered"]
+
+
+def test_same_seed_same_bytes_and_other_seed_differs():
+    data = small(clusters={"graph": "geometric", "radius": 0.9})
+    a = simulate(build_model(parse_scenario(data)), "des").x
+    b = simulate(build_model(parse_scenario(data)), "des").x
+    assert a.tobytes() == b.tobytes()
+    c = simulate(build_model(parse_scenario({**data, "seed": 4})), "des").x
+    assert a.tobytes() != c.tobytes()
+
+
+class Collect(Sink):
+    def __init__(self):
+        self.calls = []
+
+    def start(self, model):
+        self.calls.append("start")
+
+    def iteration(self, k, x, measures):
+        self.calls.append((k, x.copy(), dict(measures)))
+
+    def finish(self, result):
+        self.calls.append("finish")
+
+
+@pytest.mark.parametrize("engine", ["des", "matrix"])
+def test_sink_sees_every_iteration_as_it_completes(engine):
+    sink = Collect()
+    result = simulate(build_model(parse_scenario(small())), engine, sink)
+    assert sink.calls[0] == "start" and sink.calls[-1] == "finish"
+    steps = sink.calls[1:-1]
+    assert [k for k, _, _ in steps] == list(range(41))
+    for k, x, m in steps:
+        np.testing.assert_array_equal(x, result.x[k])
+        assert m["global"] == result.measures.values["global"][k]
+
+
+def test_unknown_engine_is_rejected():
+    with pytest.raises(ValueError, match="unknown engine 'fast'"):
+        simulate(build_model(parse_scenario(small())), "fast")

@@ -1,0 +1,339 @@
+"""Tests of agentsim.network: building a clustered network and checking Assumptions 1-3."""
+
+from __future__ import annotations
+
+import re
+import warnings
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from agentsim.errors import AssumptionError, AssumptionWarning, NetworkError
+from agentsim.network import Network, build_network, check_assumptions
+from agentsim.topology import erdos_renyi_graph, geometric_graph, leader_schedule
+
+TOL = 1e-12
+ADVICE = "; use metropolis weights or set allow_assumption_violations = true"
+
+
+def network(
+    sizes,
+    follower_kind="ring",
+    follower_params=None,
+    follower_rule="metropolis",
+    leader_kind="path",
+    leader_params=None,
+    leader_rule="metropolis",
+    iterations=10,
+    seed=0,
+) -> Network:
+    return build_network(
+        sizes,
+        follower_kind,
+        follower_params or {},
+        follower_rule,
+        leader_kind,
+        leader_params or {},
+        leader_rule,
+        iterations,
+        np.random.default_rng(seed),
+    )
+
+
+def edge_set(g: nx.Graph) -> set[frozenset[int]]:
+    return {frozenset(e) for e in g.edges()}
+
+
+# structure
+
+
+@pytest.fixture
+def mixed() -> Network:
+    """Clusters of 3, 4, 1 and 2 agents: ring followers, path of leaders."""
+    return network((3, 4, 1, 2))
+
+
+def test_sizes_counts_and_leaders(mixed):
+    assert mixed.sizes == (3, 4, 1, 2)
+    assert mixed.n_agents == 10
+    assert mixed.n_clusters == 4
+    assert mixed.leaders.tolist() == [0, 3, 7, 8]
+
+
+def test_cluster_of_every_agent(mixed):
+    assert mixed.cluster.tolist() == [0, 0, 0, 1, 1, 1, 1, 2, 3, 3]
+
+
+def test_followers_of_each_cluster(mixed):
+    assert mixed.followers(0).tolist() == [1, 2]
+    assert mixed.followers(1).tolist() == [4, 5, 6]
+    assert mixed.followers(2).tolist() == []
+    assert mixed.followers(3).tolist() == [9]
+
+
+def test_follower_graphs_are_on_local_indices(mixed):
+    assert [g.number_of_nodes() for g in mixed.follower_graphs] == [2, 3, 0, 1]
+    assert edge_set(mixed.follower_graphs[0]) == {frozenset((0, 1))}
+    assert edge_set(mixed.follower_graphs[1]) == {frozenset(e) for e in [(0, 1), (1, 2), (0, 2)]}
+    assert mixed.follower_graphs[3].number_of_edges() == 0
+
+
+def test_follower_edges_are_agent_ids(mixed):
+    assert sorted(tuple(sorted(e)) for e in mixed.follower_edges()) == [
+        (1, 2),
+        (4, 5),
+        (4, 6),
+        (5, 6),
+    ]
+
+
+def test_follower_weight_blocks(mixed):
+    np.testing.assert_allclose(mixed.follower_weights[0], np.full((2, 2), 0.5), atol=TOL)
+    np.testing.assert_allclose(mixed.follower_weights[1], np.full((3, 3), 1 / 3), atol=TOL)
+    assert mixed.follower_weights[2].shape == (0, 0)
+    np.testing.assert_array_equal(mixed.follower_weights[3], [[1.0]])
+
+
+def test_weight_matrix_has_the_blocks_and_zero_leader_rows_and_columns(mixed):
+    w = mixed.weight_matrix()
+    assert w.shape == (10, 10)
+    expected = np.zeros((10, 10))
+    expected[1:3, 1:3] = 0.5
+    expected[4:7, 4:7] = 1 / 3
+    expected[9, 9] = 1.0
+    np.testing.assert_allclose(w.toarray(), expected, rtol=0, atol=TOL)
+
+
+def test_weight_matrix_rows_of_followers_sum_to_one(mixed):
+    sums = mixed.weight_matrix().toarray().sum(axis=1)
+    leaders = mixed.leaders
+    followers = np.setdiff1d(np.arange(10), leaders)
+    np.testing.assert_allclose(sums[followers], 1.0, rtol=0, atol=TOL)
+    assert (sums[leaders] == 0).all()
+
+
+def test_weight_matrix_of_larger_geometric_network():
+    net = network((9, 12, 7), "geometric", {"radius": 0.6}, seed=4)
+    w = net.weight_matrix().toarray()
+    for a in range(3):
+        ids = net.followers(a)
+        np.testing.assert_array_equal(w[np.ix_(ids, ids)], net.follower_weights[a])
+        others = np.setdiff1d(np.arange(net.n_agents), ids)
+        assert (w[np.ix_(ids, others)] == 0).all()
+    assert (w[net.leaders, :] == 0).all()
+    assert (w[:, net.leaders] == 0).all()
+    followers = np.setdiff1d(np.arange(net.n_agents), net.leaders)
+    np.testing.assert_allclose(w.sum(axis=1)[followers], 1.0, rtol=0, atol=TOL)
+
+
+def test_leader_weights_for_a_static_graph(mixed):
+    assert mixed.leader_weights.shape == (1, 4, 4)
+    expected = np.array(
+        [
+            [2 / 3, 1 / 3, 0, 0],
+            [1 / 3, 1 / 3, 1 / 3, 0],
+            [0, 1 / 3, 1 / 3, 1 / 3],
+            [0, 0, 1 / 3, 2 / 3],
+        ]
+    )
+    np.testing.assert_allclose(mixed.leader_weights[0], expected, rtol=0, atol=TOL)
+    assert mixed.schedule.at.tolist() == [0] * 10
+
+
+def test_leader_weights_one_per_distinct_graph():
+    net = network(
+        (2, 2, 2), leader_kind="switching", leader_params={"graphs": ["path", "complete"]}
+    )
+    assert net.leader_weights.shape == (2, 3, 3)
+    np.testing.assert_allclose(net.leader_weights[1], np.full((3, 3), 1 / 3), atol=TOL)
+    assert net.schedule.at.tolist() == [0, 1] * 5
+
+
+def test_all_single_agent_clusters():
+    net = network((1, 1, 1), leader_kind="complete")
+    assert net.leaders.tolist() == [0, 1, 2]
+    assert net.cluster.tolist() == [0, 1, 2]
+    assert all(net.followers(a).size == 0 for a in range(3))
+    assert net.follower_edges() == []
+    w = net.weight_matrix()
+    assert w.shape == (3, 3)
+    assert w.nnz == 0
+    assert check_assumptions(net, "metropolis", "metropolis") == []
+
+
+def test_clusters_of_size_two_have_one_follower_with_weight_one():
+    net = network((2, 2))
+    assert net.followers(0).tolist() == [1]
+    assert net.followers(1).tolist() == [3]
+    assert net.follower_edges() == []
+    expected = np.diag([0.0, 1.0, 0.0, 1.0])
+    np.testing.assert_array_equal(net.weight_matrix().toarray(), expected)
+
+
+def test_per_cluster_edge_lists():
+    net = network((4, 3), "edges", {"edges": [[[0, 1], [1, 2]], [[0, 1]]]})
+    assert edge_set(net.follower_graphs[0]) == {frozenset((0, 1)), frozenset((1, 2))}
+    assert edge_set(net.follower_graphs[1]) == {frozenset((0, 1))}
+    assert sorted(tuple(sorted(e)) for e in net.follower_edges()) == [(1, 2), (2, 3), (5, 6)]
+
+
+def test_follower_params_are_passed_through():
+    net = network((8,), "ring", {"neighbors": 4})
+    assert {d for _, d in net.follower_graphs[0].degree()} == {4}
+
+
+def test_graphs_are_drawn_cluster_by_cluster_then_leaders_from_one_rng():
+    rng = np.random.default_rng(21)
+    g0 = geometric_graph(6, 0.5, rng)
+    g1 = geometric_graph(4, 0.5, rng)
+    sched = leader_schedule("random", 2, 5, rng, p=0.7)
+    net = network(
+        (7, 5),
+        "geometric",
+        {"radius": 0.5},
+        leader_kind="random",
+        leader_params={"p": 0.7},
+        seed=21,
+    )
+    assert edge_set(net.follower_graphs[0]) == edge_set(g0)
+    assert edge_set(net.follower_graphs[1]) == edge_set(g1)
+    assert nx.get_node_attributes(net.follower_graphs[0], "pos") == nx.get_node_attributes(
+        g0, "pos"
+    )
+    assert net.schedule.at.tolist() == sched.at.tolist()
+
+
+def test_same_seed_same_network():
+    a = network((6, 6, 6), "erdos_renyi", {"p": 0.4}, seed=3)
+    b = network((6, 6, 6), "erdos_renyi", {"p": 0.4}, seed=3)
+    assert [edge_set(g) for g in a.follower_graphs] == [edge_set(g) for g in b.follower_graphs]
+    expected = erdos_renyi_graph(5, 0.4, np.random.default_rng(3))
+    assert edge_set(a.follower_graphs[0]) == edge_set(expected)
+
+
+def test_impossible_follower_graph_raises():
+    with pytest.raises(NetworkError, match="geometric"):
+        network((30,), "geometric", {"radius": 0.01, "max_tries": 2})
+
+
+# check_assumptions
+
+
+def test_clean_network_has_no_problems_and_no_warning():
+    net = network((5, 5, 5), leader_kind="ring")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert check_assumptions(net, "metropolis", "metropolis") == []
+        assert check_assumptions(net, "metropolis", "metropolis", allow=True) == []
+
+
+def test_paper_weights_on_regular_graphs_are_clean():
+    net = network((6, 6, 6), "ring", {}, "paper", "complete", {}, "paper")
+    assert check_assumptions(net, "paper", "paper") == []
+
+
+def test_paper_weights_on_irregular_follower_graph_raise_naming_cluster_and_rule():
+    net = network((5, 5), "path", {}, "paper", "complete")
+    with pytest.raises(AssumptionError) as err:
+        check_assumptions(net, "paper", "metropolis")
+    assert str(err.value) == (
+        "Assumption 1: cluster 0 (weights = 'paper'): W is not symmetric "
+        "(|w_ij - w_ji| up to 0.1667) (and 3 more)" + ADVICE
+    )
+
+
+def test_paper_weights_on_geometric_follower_graph_raise():
+    net = network((13,), "geometric", {"radius": 0.4}, "paper", seed=1)
+    degrees = {d for _, d in net.follower_graphs[0].degree()}
+    assert len(degrees) > 1  # the drawn graph is irregular
+    with pytest.raises(AssumptionError, match=r"^Assumption 1: cluster 0 \(weights = 'paper'\)"):
+        check_assumptions(net, "paper", "metropolis")
+
+
+def test_only_the_irregular_cluster_is_named():
+    net = network((4, 4), "edges", {"edges": [[[0, 1], [1, 2], [2, 0]], [[0, 1], [1, 2]]]}, "paper")
+    with pytest.raises(AssumptionError, match=r"^Assumption 1: cluster 1 \(weights = 'paper'\)"):
+        check_assumptions(net, "paper", "metropolis")
+
+
+def test_paper_weights_on_path_leader_graph_raise_naming_graph_iteration_and_rule():
+    net = network((1, 1, 1), leader_kind="path", leader_rule="paper")
+    with pytest.raises(AssumptionError) as err:
+        check_assumptions(net, "metropolis", "paper")
+    assert str(err.value) == (
+        "Assumption 2: leader graph 'path', first used at iteration 0 (weights = 'paper'): "
+        "V is not symmetric (|w_ij - w_ji| up to 0.1667) (and 1 more)" + ADVICE
+    )
+
+
+def test_leader_graph_problem_names_its_first_iteration():
+    net = network(
+        (1, 1, 1),
+        leader_kind="switching",
+        leader_params={"graphs": ["complete", "path"], "period": 4},
+        leader_rule="paper",
+        iterations=12,
+    )
+    with pytest.raises(
+        AssumptionError, match=r"^Assumption 2: leader graph graphs\[1\] = 'path', "
+    ):
+        check_assumptions(net, "metropolis", "paper")
+    with pytest.warns(AssumptionWarning):
+        problems = check_assumptions(net, "metropolis", "paper", allow=True)
+    assert all("first used at iteration 4 " in p for p in problems)
+
+
+def test_unused_leader_graph_is_not_checked():
+    net = network(
+        (1, 1, 1),
+        leader_kind="switching",
+        leader_params={"graphs": ["complete", "path"], "period": 10},
+        leader_rule="paper",
+        iterations=10,
+    )
+    assert net.schedule.iterations_of(1).size == 0
+    assert check_assumptions(net, "metropolis", "paper") == []
+
+
+def test_allow_returns_problems_and_warns_each():
+    net = network((5, 5), "path", {}, "paper", "path", {}, "paper")
+    with pytest.warns(AssumptionWarning) as record:
+        problems = check_assumptions(net, "paper", "paper", allow=True)
+    assert problems == [
+        "Assumption 1: cluster 0 (weights = 'paper'): W is not symmetric "
+        "(|w_ij - w_ji| up to 0.1667)",
+        "Assumption 1: cluster 0 (weights = 'paper'): W is column sums range 0.8333..1.167, not 1",
+        "Assumption 1: cluster 1 (weights = 'paper'): W is not symmetric "
+        "(|w_ij - w_ji| up to 0.1667)",
+        "Assumption 1: cluster 1 (weights = 'paper'): W is column sums range 0.8333..1.167, not 1",
+        "Assumption 2: leader graph 'path', first used at iteration 0 (weights = 'paper'): "
+        "V is not symmetric (|w_ij - w_ji| up to 0.1667)",
+        "Assumption 2: leader graph 'path', first used at iteration 0 (weights = 'paper'): "
+        "V is column sums range 0.8333..1.333, not 1",
+    ]
+    assert [str(w.message) for w in record] == problems
+    assert all(w.category is AssumptionWarning for w in record)
+
+
+def test_disconnected_follower_graph_violates_assumption_1():
+    net = network((4,), "edges", {"edges": [[[0, 1]]]})
+    expected = "Assumption 1: cluster 0 (weights = 'metropolis'): follower graph is not connected"
+    with pytest.raises(AssumptionError, match="^" + re.escape(expected + ADVICE) + "$"):
+        check_assumptions(net, "metropolis", "metropolis")
+    with pytest.warns(AssumptionWarning, match=re.escape(expected)):
+        assert check_assumptions(net, "metropolis", "metropolis", allow=True) == [expected]
+
+
+def test_one_or_no_follower_needs_no_follower_edge():
+    net = network((2, 1), "edges", {"edges": [[], []]})
+    assert check_assumptions(net, "metropolis", "metropolis") == []
+
+
+def test_disconnected_leader_graph_violates_assumption_3():
+    net = network((2, 2, 2), "path", leader_kind="edges", leader_params={"edges": [[0, 1]]})
+    expected = "Assumption 3: leader graph edges, first used at iteration 0: not connected"
+    with pytest.raises(AssumptionError, match="^" + re.escape(expected + ADVICE) + "$"):
+        check_assumptions(net, "metropolis", "metropolis")
+    with pytest.warns(AssumptionWarning):
+        assert check_assumptions(net, "metropolis", "metropolis", allow=True) == [expected]

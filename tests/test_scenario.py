@@ -1,0 +1,818 @@
+"""Tests of agentsim.scenario: loading, validation, overrides and round trips."""
+
+from __future__ import annotations
+
+import copy
+import doctest
+import json
+import math
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from agentsim import scenario as scenario_module
+from agentsim.errors import ScenarioError
+from agentsim.scenario import (
+    CLUSTER_GRAPHS,
+    LEADER_GRAPHS,
+    AlgorithmSpec,
+    ClustersSpec,
+    InitialSpec,
+    LeadersSpec,
+    MetricsSpec,
+    Scenario,
+    TimeSpec,
+    apply_overrides,
+    load_scenario,
+    parse_scenario,
+)
+
+SRC = "case.toml"
+BASE = {"name": "t", "clusters": {"count": 3, "size": 4}}
+
+FULL_TOML = """
+name = "full"
+description = "every key"
+seed = 7
+allow_assumption_violations = true
+
+[time]
+dt = 0.5
+iterations = 30
+
+[algorithm]
+gamma = 0.25
+beta = 1
+self_term = "fresh"
+
+[initial]
+low = -1
+high = 2.5
+dim = 3
+
+[clusters]
+count = 2
+sizes = [5, 3]
+graph = "edges"
+edges = [[[0, 1], [1, 2], [2, 3]], [[0, 1]]]
+weights = "paper"
+latency = [0, 2.5]
+
+[leaders]
+graph = "switching"
+graphs = ["path", "star"]
+period = 4
+weights = "paper"
+latency = 10
+
+[metrics]
+tolerance = 1e-4
+"""
+
+
+def with_(updates: dict, base: dict | None = None) -> dict:
+    """A copy of ``base`` (default BASE) with ``{"section.key": value}`` set or deleted."""
+    data = copy.deepcopy(BASE if base is None else base)
+    for key, value in updates.items():
+        section, _, sub = key.partition(".")
+        target, name = (data.setdefault(section, {}), sub) if sub else (data, section)
+        if value is DELETE:
+            del target[name]
+        else:
+            target[name] = value
+    return data
+
+
+DELETE = object()
+
+
+def fails(data: dict, *fragments: str, source: str = SRC, overrides=()) -> ScenarioError:
+    """Assert parsing raises a ScenarioError whose message holds every fragment."""
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(data, source=source, overrides=overrides)
+    message = str(info.value)
+    for fragment in fragments:
+        assert fragment in message, f"{fragment!r} not in {message!r}"
+    return info.value
+
+
+# --- loading -----------------------------------------------------------------------------
+
+
+def test_full_file_round_trip(tmp_path):
+    path = tmp_path / "full.toml"
+    path.write_text(FULL_TOML)
+    s = load_scenario(path)
+    assert s.source == str(path)
+    assert (s.name, s.description, s.seed, s.allow_assumption_violations) == (
+        "full",
+        "every key",
+        7,
+        True,
+    )
+    assert s.time == TimeSpec(dt=0.5, iterations=30)
+    assert s.algorithm == AlgorithmSpec(gamma=0.25, beta=1.0, self_term="fresh")
+    assert s.initial == InitialSpec(low=-1.0, high=2.5, dim=3, values=None)
+    assert s.clusters == ClustersSpec(
+        count=2,
+        sizes=(5, 3),
+        graph="edges",
+        edges=(((0, 1), (1, 2), (2, 3)), ((0, 1),)),
+        weights="paper",
+        latency=(0.0, 2.5),
+    )
+    assert s.leaders == LeadersSpec(
+        graph="switching", graphs=("path", "star"), period=4, weights="paper", latency=10.0
+    )
+    assert isinstance(s.leaders.latency, float) and isinstance(s.algorithm.beta, float)
+    assert s.metrics == MetricsSpec(tolerance=1e-4)
+    assert s.n_agents == 8
+    d = s.to_dict()
+    assert "source" not in d
+    json.dumps(d, allow_nan=False)
+    again = parse_scenario(d, source=str(path))
+    assert again == s and again.to_dict() == d
+    assert d["clusters"]["edges"] == [[[0, 1], [1, 2], [2, 3]], [[0, 1]]]
+    assert d["leaders"] == {
+        "graph": "switching",
+        "graphs": ["path", "star"],
+        "period": 4,
+        "weights": "paper",
+        "latency": 10.0,
+    }
+
+
+def test_load_with_overrides(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text('name = "x"\n[clusters]\ncount = 2\nsize = 3\n')
+    s = load_scenario(path, overrides=["leaders.latency=5", "time.iterations=9"])
+    assert s.leaders.latency == 5.0 and s.time.iterations == 9
+
+
+def test_load_missing_file(tmp_path):
+    path = tmp_path / "nope.toml"
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(path)
+    assert info.value.source == str(path)
+    assert str(path) in str(info.value) and "no such" in str(info.value)
+
+
+def test_load_directory(tmp_path):
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(tmp_path)
+    assert info.value.source == str(tmp_path) and "cannot read" in str(info.value)
+
+
+def test_load_not_toml_gives_line_and_column(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text('name = "x"\ntime = = 3\n')
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(str(path))
+    message = str(info.value)
+    assert info.value.source == str(path)
+    assert str(path) in message and "not valid TOML" in message
+    assert "line 2" in message and "column" in message
+
+
+def test_load_not_utf8(tmp_path):
+    path = tmp_path / "bin.toml"
+    path.write_bytes(b'name = "\xff"\n')
+    with pytest.raises(ScenarioError, match="not valid TOML"):
+        load_scenario(path)
+
+
+def test_parse_rejects_non_mapping():
+    with pytest.raises(ScenarioError, match="table"):
+        parse_scenario([1, 2], source=SRC)
+
+
+# --- defaults ----------------------------------------------------------------------------
+
+
+def test_defaults():
+    s = parse_scenario(BASE)
+    assert s.source == "<scenario>"
+    assert (s.description, s.seed, s.allow_assumption_violations) == ("", 0, False)
+    assert (s.time.dt, s.time.iterations) == (1.0, 200)
+    assert (s.algorithm.gamma, s.algorithm.beta, s.algorithm.self_term) == (0.5, 0.1, "delayed")
+    assert (s.initial.low, s.initial.high, s.initial.dim, s.initial.values) == (-4.0, 4.0, 1, None)
+    c = s.clusters
+    assert (c.count, c.sizes, c.graph, c.neighbors, c.weights) == (
+        3,
+        (4, 4, 4),
+        "ring",
+        2,
+        "metropolis",
+    )
+    assert c.latency == (0.0, 0.0, 0.0) and c.edges is None and c.p is None
+    ld = s.leaders
+    assert (ld.graph, ld.weights, ld.latency, ld.edges, ld.graphs) == (
+        "complete",
+        "metropolis",
+        0.0,
+        None,
+        None,
+    )
+    assert s.metrics.tolerance == 1e-3
+    assert s.n_agents == 12
+    assert s == Scenario(name="t", clusters=ClustersSpec(count=3, sizes=(4, 4, 4)))
+
+
+def test_to_dict_defaults_are_filled_in_and_only_applicable_params():
+    d = parse_scenario(BASE).to_dict()
+    assert d["time"] == {"dt": 1.0, "iterations": 200}
+    assert d["algorithm"] == {"gamma": 0.5, "beta": 0.1, "self_term": "delayed"}
+    assert d["initial"] == {"dim": 1, "low": -4.0, "high": 4.0}
+    assert d["clusters"] == {
+        "count": 3,
+        "sizes": [4, 4, 4],
+        "graph": "ring",
+        "neighbors": 2,
+        "weights": "metropolis",
+        "latency": [0.0, 0.0, 0.0],
+    }
+    assert d["leaders"] == {"graph": "complete", "weights": "metropolis", "latency": 0.0}
+    assert d["metrics"] == {"tolerance": 0.001}
+    geo = parse_scenario(with_({"clusters.graph": "geometric"})).to_dict()["clusters"]
+    assert geo["radius"] == 0.3 and geo["max_tries"] == 100 and "neighbors" not in geo
+    rnd = parse_scenario(with_({"leaders.graph": "random"})).to_dict()["leaders"]
+    assert (rnd["p"], rnd["period"], rnd["max_tries"]) == (0.5, 1, 100) and "graphs" not in rnd
+
+
+def test_equality_ignores_source():
+    assert parse_scenario(BASE, source="a.toml") == parse_scenario(BASE, source="b.toml")
+    assert parse_scenario(BASE) != parse_scenario(with_({"seed": 1}))
+
+
+def test_clusters_spec_broadcasts_scalar_latency():
+    assert ClustersSpec(count=2, sizes=(3, 3), latency=4).latency == (4.0, 4.0)
+    assert ClustersSpec(count=2, sizes=(3, 3), latency=[1, 2]).latency == (1.0, 2.0)
+
+
+def test_doctest():
+    result = doctest.testmod(scenario_module)
+    assert result.attempted > 0 and result.failed == 0
+
+
+# --- value validation --------------------------------------------------------------------
+
+NAN, INF = float("nan"), float("inf")
+GEO = {"clusters.graph": "geometric"}
+ER = {"clusters.graph": "erdos_renyi", "clusters.p": 0.5}
+CASES = [
+    # (updates, dotted key, bad value, what is allowed)
+    ({"time.dt": 0}, "time.dt", 0, "> 0"),
+    ({"time.dt": -1.5}, "time.dt", -1.5, "> 0"),
+    ({"time.dt": True}, "time.dt", True, "finite number > 0"),
+    ({"time.dt": "1"}, "time.dt", "1", "finite number > 0"),
+    ({"time.iterations": 0}, "time.iterations", 0, "integer >= 1"),
+    ({"time.iterations": 2.5}, "time.iterations", 2.5, "integer >= 1"),
+    ({"time.iterations": 200.0}, "time.iterations", 200.0, "integer >= 1"),
+    ({"time.iterations": True}, "time.iterations", True, "integer >= 1"),
+    ({"algorithm.gamma": 0}, "algorithm.gamma", 0, "in (0, 1]"),
+    ({"algorithm.gamma": 1.5}, "algorithm.gamma", 1.5, "in (0, 1]"),
+    ({"algorithm.gamma": True}, "algorithm.gamma", True, "in (0, 1]"),
+    ({"algorithm.beta": 0.0}, "algorithm.beta", 0.0, "in (0, 1]"),
+    ({"algorithm.beta": 1.0001}, "algorithm.beta", 1.0001, "in (0, 1]"),
+    ({"algorithm.self_term": "stale"}, "algorithm.self_term", "stale", "'delayed', 'fresh'"),
+    ({"algorithm.self_term": 1}, "algorithm.self_term", 1, "'delayed', 'fresh'"),
+    ({"initial.low": 5}, "initial.high", 4.0, "greater than initial.low = 5"),
+    ({"initial.low": 1, "initial.high": 1}, "initial.high", 1, "greater than initial.low"),
+    ({"initial.low": "a"}, "initial.low", "a", "finite number"),
+    ({"initial.dim": 0}, "initial.dim", 0, "integer >= 1"),
+    ({"clusters.count": 0}, "clusters.count", 0, "integer >= 1"),
+    ({"clusters.count": 2.0}, "clusters.count", 2.0, "integer >= 1"),
+    ({"clusters.size": 0}, "clusters.size", 0, "integer >= 1"),
+    ({"clusters.size": DELETE, "clusters.sizes": []}, "clusters.sizes", [], "non-empty list"),
+    ({"clusters.size": DELETE, "clusters.sizes": 3}, "clusters.sizes", 3, "non-empty list"),
+    ({"clusters.size": DELETE, "clusters.sizes": [3, 0, 2]}, "clusters.sizes[1]", 0, ">= 1"),
+    ({"clusters.size": DELETE, "clusters.sizes": [3, 2.0, 2]}, "clusters.sizes[1]", 2.0, ">= 1"),
+    ({"clusters.graph": "star"}, "clusters.graph", "star", "'ring', 'geometric', 'complete'"),
+    ({"clusters.neighbors": 3}, "clusters.neighbors", 3, ">= 2 and even"),
+    ({"clusters.neighbors": 0}, "clusters.neighbors", 0, ">= 2 and even"),
+    ({**GEO, "clusters.radius": 0}, "clusters.radius", 0, "> 0"),
+    ({**GEO, "clusters.max_tries": 0}, "clusters.max_tries", 0, ">= 1"),
+    ({**ER, "clusters.p": 0}, "clusters.p", 0, "in (0, 1]"),
+    ({**ER, "clusters.p": 1.5}, "clusters.p", 1.5, "in (0, 1]"),
+    ({**ER, "clusters.max_tries": -3}, "clusters.max_tries", -3, ">= 1"),
+    ({"clusters.weights": "uniform"}, "clusters.weights", "uniform", "'metropolis', 'paper'"),
+    ({"clusters.latency": -1}, "clusters.latency", -1, ">= 0"),
+    ({"clusters.latency": True}, "clusters.latency", True, ">= 0"),
+    ({"clusters.latency": [0, 1]}, "clusters.latency", [0, 1], "one entry per cluster (3)"),
+    ({"clusters.latency": [0, -2, 1]}, "clusters.latency[1]", -2, ">= 0"),
+    ({"leaders.graph": "tree"}, "leaders.graph", "tree", "'switching', 'random'"),
+    ({"leaders.weights": "x"}, "leaders.weights", "x", "'metropolis', 'paper'"),
+    ({"leaders.latency": -0.5}, "leaders.latency", -0.5, ">= 0"),
+    ({"leaders.latency": [1, 2, 3]}, "leaders.latency", [1, 2, 3], "finite number >= 0"),
+    ({"leaders.graph": "random", "leaders.p": 0}, "leaders.p", 0, "in (0, 1]"),
+    ({"leaders.graph": "random", "leaders.period": 0}, "leaders.period", 0, ">= 1"),
+    ({"leaders.graph": "random", "leaders.max_tries": 0}, "leaders.max_tries", 0, ">= 1"),
+    ({"metrics.tolerance": 0}, "metrics.tolerance", 0, "> 0"),
+    ({"metrics.tolerance": -1e-3}, "metrics.tolerance", -1e-3, "> 0"),
+    ({"seed": -1}, "seed", -1, "integer >= 0"),
+    ({"seed": 1.0}, "seed", 1.0, "integer >= 0"),
+    ({"seed": True}, "seed", True, "integer >= 0"),
+    ({"name": ""}, "name", "", "non-empty string"),
+    ({"name": 3}, "name", 3, "non-empty string"),
+    ({"description": 3}, "description", 3, "must be a string"),
+    ({"allow_assumption_violations": 1}, "allow_assumption_violations", 1, "true or false"),
+]
+
+
+@pytest.mark.parametrize(("updates", "key", "value", "allowed"), CASES)
+def test_invalid_values(updates, key, value, allowed):
+    error = fails(with_(updates), f"{SRC}: {key} = {value!r}: ", allowed)
+    assert (error.source, error.key, error.value) == (SRC, key, value)
+
+
+FINITE_CASES = [
+    ("time.dt", {}),
+    ("algorithm.gamma", {}),
+    ("algorithm.beta", {}),
+    ("initial.low", {}),
+    ("initial.high", {}),
+    ("clusters.latency", {}),
+    ("leaders.latency", {}),
+    ("metrics.tolerance", {}),
+    ("clusters.radius", GEO),
+    ("clusters.p", ER),
+    ("leaders.p", {"leaders.graph": "random"}),
+]
+
+
+@pytest.mark.parametrize(("key", "extra"), FINITE_CASES)
+@pytest.mark.parametrize("bad", [NAN, INF, -INF])
+def test_nan_and_inf_rejected(key, extra, bad):
+    fails(with_({**extra, key: bad}), SRC, f"{key} = {bad!r}", "finite")
+
+
+def test_nan_and_inf_from_toml(tmp_path):
+    for text, key in [("gamma = nan", "algorithm.gamma"), ("beta = inf", "algorithm.beta")]:
+        path = tmp_path / "n.toml"
+        path.write_text(f'name = "x"\n[clusters]\ncount=1\nsize=2\n[algorithm]\n{text}\n')
+        with pytest.raises(ScenarioError, match="finite") as info:
+            load_scenario(path)
+        assert str(path) in str(info.value) and key in str(info.value)
+
+
+@pytest.mark.parametrize("bad", [NAN, INF])
+def test_non_finite_float_for_integer(bad):
+    fails(with_({"time.iterations": bad}), "time.iterations", "integer >= 1", "finite")
+
+
+def test_bool_for_number_from_toml(tmp_path):
+    path = tmp_path / "b.toml"
+    path.write_text('name = "x"\n[clusters]\ncount=1\nsize=2\n[algorithm]\ngamma = true\n')
+    with pytest.raises(ScenarioError, match=r"algorithm\.gamma = True.*boolean"):
+        load_scenario(path)
+
+
+def test_ints_accepted_for_floats_and_stored_as_float():
+    s = parse_scenario(with_({"time.dt": 2, "algorithm.gamma": 1, "leaders.latency": 3}))
+    assert s.time.dt == 2.0 and type(s.time.dt) is float
+    assert type(s.algorithm.gamma) is float and type(s.leaders.latency) is float
+
+
+def test_required_keys():
+    fails(with_({"name": DELETE}), f"{SRC}: name: ", "required")
+    fails({"name": "x"}, f"{SRC}: clusters: ", "[clusters] table is required")
+    fails(with_({"clusters.count": DELETE}), "clusters.count: ", "required", "integer >= 1")
+    fails(with_({"clusters.graph": "erdos_renyi"}), "clusters.p: ", "required", "in (0, 1]")
+    fails(with_({"clusters.graph": "edges"}), "clusters.edges: ", "required")
+    fails(with_({"leaders.graph": "edges"}), "leaders.edges: ", "required")
+    fails(with_({"leaders.graph": "switching"}), "leaders.graphs: ", "required")
+
+
+# --- structure: unknown keys, tables -----------------------------------------------------
+
+
+def test_unknown_key_in_section_did_you_mean():
+    error = fails(
+        with_({"leaders.latncy": 5}),
+        f"{SRC}: leaders.latncy = 5",
+        "unknown key in [leaders]",
+        "did you mean 'latency'?",
+        "'graph'",
+        "'max_tries'",
+    )
+    assert error.key == "leaders.latncy"
+
+
+def test_unknown_top_level_key_and_section():
+    fails(with_({"nmae": "x"}), f"{SRC}: nmae", "at the top level", "did you mean 'name'?")
+    fails(with_({"leader": {}}), f"{SRC}: leader", "did you mean 'leaders'?", "'clusters'")
+    fails(with_({"algorithm.gama": 0.3}), "algorithm.gama", "did you mean 'gamma'?")
+
+
+def test_unknown_key_without_close_match_has_no_hint():
+    error = fails(with_({"time.zzzzzz": 1}), "time.zzzzzz", "'dt', 'iterations'")
+    assert "did you mean" not in str(error)
+
+
+@pytest.mark.parametrize("section", ["time", "algorithm", "initial", "clusters", "leaders"])
+def test_section_must_be_a_table(section):
+    fails(with_({section: 3}), f"{SRC}: {section} = 3", "must be a table", f"[{section}]")
+
+
+# --- clusters: size and sizes ------------------------------------------------------------
+
+
+def test_sizes_alone_and_with_matching_count():
+    data = with_({"clusters": {"sizes": [2, 5, 3]}})
+    s = parse_scenario(data)
+    assert (s.clusters.count, s.clusters.sizes, s.n_agents) == (3, (2, 5, 3), 10)
+    data["clusters"]["count"] = 3
+    assert parse_scenario(data) == s
+
+
+def test_sizes_count_mismatch():
+    data = with_({"clusters": {"count": 2, "sizes": [2, 5, 3]}})
+    fails(data, f"{SRC}: clusters.sizes = [2, 5, 3]", "clusters.count = 2")
+
+
+def test_size_and_sizes_together_or_neither():
+    fails(with_({"clusters.sizes": [4, 4, 4]}), "clusters.sizes", "exactly one of")
+    fails(with_({"clusters": {"count": 3}}), f"{SRC}: clusters.size: ", "clusters.sizes")
+
+
+def test_size_one_clusters_allowed():
+    s = parse_scenario(with_({"clusters.size": 1}))
+    assert s.clusters.sizes == (1, 1, 1)
+
+
+# --- initial values ----------------------------------------------------------------------
+
+
+def test_values_flat_list_gives_dim_1():
+    values = list(range(12))
+    s = parse_scenario(with_({"initial": {"values": values}}))
+    assert s.initial.dim == 1
+    assert s.initial.values == tuple((float(v),) for v in values)
+    assert all(type(v[0]) is float for v in s.initial.values)
+
+
+def test_values_rows_infer_dim():
+    rows = [[i, -i] for i in range(12)]
+    s = parse_scenario(with_({"initial": {"values": rows}}))
+    assert s.initial.dim == 2 and s.initial.values[3] == (3.0, -3.0)
+    s2 = parse_scenario(with_({"initial": {"values": rows, "dim": 2}}))
+    assert s2 == s
+    fails(with_({"initial": {"values": rows, "dim": 3}}), f"{SRC}: initial.dim = 3", "2")
+    fails(with_({"initial": {"values": list(range(12)), "dim": 2}}), "initial.dim = 2")
+
+
+def test_values_count_must_equal_agents():
+    error = fails(with_({"initial": {"values": [1, 2, 3]}}), f"{SRC}: initial.values", "(12)")
+    assert "3 entries" in str(error)
+    fails(with_({"initial": {"values": 5}}), "initial.values = 5", "one entry per agent (12)")
+
+
+def test_values_bad_rows_and_elements():
+    ragged = [[0, 0]] * 11 + [[1]]
+    fails(with_({"initial": {"values": ragged}}), "initial.values[11] = [1]", "(2)")
+    mixed = [[0, 0]] * 11 + [1]
+    fails(with_({"initial": {"values": mixed}}), "initial.values[11] = 1", "list of numbers")
+    empty = [[]] * 12
+    fails(with_({"initial": {"values": empty}}), "initial.values[0] = []", "non-empty")
+    flat_bad = [0.0] * 11 + [NAN]
+    fails(with_({"initial": {"values": flat_bad}}), "initial.values[11] = nan", "finite")
+    rows_bad = [[0, 0]] * 11 + [[0, True]]
+    fails(with_({"initial": {"values": rows_bad}}), "initial.values[11][1] = True", "boolean")
+    other = [0] * 11 + [[1]]
+    fails(with_({"initial": {"values": other}}), "initial.values[11] = [1]", "finite number")
+
+
+@pytest.mark.parametrize("key", ["low", "high"])
+def test_values_exclude_low_high(key):
+    data = with_({"initial": {"values": [0] * 12, key: 1}})
+    fails(data, f"{SRC}: initial.{key} = 1", "cannot be given together with initial.values")
+
+
+# --- latency -----------------------------------------------------------------------------
+
+
+def test_cluster_latency_broadcast_and_per_cluster():
+    assert parse_scenario(with_({"clusters.latency": 2.5})).clusters.latency == (2.5,) * 3
+    per = parse_scenario(with_({"clusters.latency": [0, 2, 15]})).clusters.latency
+    assert per == (0.0, 2.0, 15.0) and all(type(x) is float for x in per)
+
+
+# --- edges -------------------------------------------------------------------------------
+
+EDGES = {"clusters.graph": "edges"}
+
+
+def test_cluster_edges_broadcast():
+    s = parse_scenario(with_({**EDGES, "clusters.edges": [[0, 1], [1, 2]]}))
+    assert s.clusters.edges == (((0, 1), (1, 2)),) * 3
+
+
+def test_cluster_edges_per_cluster():
+    edges = [[[0, 1]], [[1, 2], [0, 2]], []]
+    s = parse_scenario(with_({**EDGES, "clusters.edges": edges}))
+    assert s.clusters.edges == (((0, 1),), ((1, 2), (0, 2)), ())
+    assert s.to_dict()["clusters"]["edges"] == edges
+
+
+def test_cluster_edges_empty_broadcast():
+    s = parse_scenario(with_({**EDGES, "clusters.size": 2, "clusters.edges": []}))
+    assert s.clusters.edges == ((), (), ())
+
+
+def test_cluster_edges_errors():
+    def bad(edges, *fragments, **updates):
+        fails(with_({**EDGES, "clusters.edges": edges, **updates}), SRC, *fragments)
+
+    bad([[0, 0]], "clusters.edges[0] = [0, 0]", "self-loop")
+    bad([[0, 3]], "clusters.edges[0] = [0, 3]", "in 0..2", "3 followers")
+    bad([[-1, 0]], "clusters.edges[0] = [-1, 0]", "in 0..2")
+    bad([[0, 1, 2]], "clusters.edges[0] = [0, 1, 2]", "pair [i, j] of integers")
+    bad([[0, 1.0]], "clusters.edges[0] = [0, 1.0]", "pair [i, j] of integers")
+    bad([[0, True]], "clusters.edges[0] = [0, True]", "pair [i, j] of integers")
+    bad("0-1", "clusters.edges = '0-1'", "list of [i, j] pairs")
+    bad([[[0, 1]], [[0, 1]]], "clusters.edges = [[[0, 1]], [[0, 1]]]", "per cluster (3)")
+    bad([[[0, 1]], [[0, 9]], []], "clusters.edges[1][0] = [0, 9]", "in 0..2", "cluster 1")
+    # broadcast over clusters of different sizes: checked against each cluster
+    sizes = {"clusters.size": DELETE, "clusters.sizes": [4, 4, 2]}
+    bad([[0, 1]], "clusters.edges[0] = [0, 1]", "in 0..0", "in cluster 2", **sizes)
+
+
+def test_leader_edges():
+    data = with_({"leaders.graph": "edges", "leaders.edges": [[0, 1], [1, 2]]})
+    assert parse_scenario(data).leaders.edges == ((0, 1), (1, 2))
+    data["leaders"]["edges"] = [[0, 3]]
+    fails(data, f"{SRC}: leaders.edges[0] = [0, 3]", "in 0..2", "cluster")
+    data["leaders"]["edges"] = [[2, 2]]
+    fails(data, "leaders.edges[0] = [2, 2]", "self-loop")
+
+
+def test_leader_switching_graphs():
+    data = with_({"leaders.graph": "switching", "leaders.graphs": ["ring", "star"]})
+    s = parse_scenario(data)
+    assert (s.leaders.graphs, s.leaders.period) == (("ring", "star"), 1)
+    data["leaders"]["graphs"] = ["ring", "random"]
+    fails(data, f"{SRC}: leaders.graphs[1] = 'random'", "'path', 'ring', 'complete', 'star'")
+    data["leaders"]["graphs"] = []
+    fails(data, "leaders.graphs = []", "non-empty list", "'star'")
+    data["leaders"]["graphs"] = "ring"
+    fails(data, "leaders.graphs = 'ring'", "non-empty list")
+
+
+# --- graph parameter exclusivity ---------------------------------------------------------
+
+EXCLUSIVE = [
+    ({"clusters.radius": 0.5}, "clusters.radius", "applies only to graph = 'geometric'"),
+    ({"clusters.p": 0.5}, "clusters.p", "applies only to graph = 'erdos_renyi'"),
+    ({"clusters.edges": []}, "clusters.edges", "applies only to graph = 'edges'"),
+    (
+        {"clusters.max_tries": 5},
+        "clusters.max_tries",
+        "applies only to graph = 'geometric' or graph = 'erdos_renyi'",
+    ),
+    ({**GEO, "clusters.neighbors": 4}, "clusters.neighbors", "applies only to graph = 'ring'"),
+    ({"leaders.edges": [[0, 1]]}, "leaders.edges", "applies only to graph = 'edges'"),
+    ({"leaders.graphs": ["ring"]}, "leaders.graphs", "applies only to graph = 'switching'"),
+    ({"leaders.p": 0.5}, "leaders.p", "applies only to graph = 'random'"),
+    ({"leaders.period": 2}, "leaders.period", "'switching' or graph = 'random'"),
+    ({"leaders.graph": "ring", "leaders.max_tries": 2}, "leaders.max_tries", "'random'"),
+]
+
+
+@pytest.mark.parametrize(("updates", "key", "fragment"), EXCLUSIVE)
+def test_graph_params_only_with_their_graph(updates, key, fragment):
+    fails(with_(updates), f"{SRC}: {key} = ", fragment)
+
+
+# --- overrides ---------------------------------------------------------------------------
+
+
+def test_override_value_types():
+    out = apply_overrides(
+        BASE,
+        [
+            "algorithm.self_term=fresh",
+            "leaders.latency=5",
+            "algorithm.gamma=0.25",
+            "clusters.latency=[0,2,15]",
+            "allow_assumption_violations=true",
+            "description=a = b",
+            "name = spaced ",
+        ],
+    )
+    assert out["algorithm"]["self_term"] == "fresh"
+    assert out["leaders"]["latency"] == 5 and type(out["leaders"]["latency"]) is int
+    assert out["algorithm"]["gamma"] == 0.25
+    assert out["clusters"]["latency"] == [0, 2, 15]
+    assert out["allow_assumption_violations"] is True
+    assert out["description"] == "a = b"
+    assert out["name"] == "spaced"
+
+
+def test_apply_overrides_returns_new_dict():
+    data = with_({"clusters.latency": [0, 1, 2]})
+    before = copy.deepcopy(data)
+    out = apply_overrides(data, ["clusters.count=4", "time.dt=2"])
+    assert data == before
+    assert out["clusters"]["count"] == 4 and out["time"] == {"dt": 2}
+    out["clusters"]["latency"].append(9)
+    assert data == before
+
+
+def test_later_override_wins():
+    s = parse_scenario(BASE, overrides=["seed=1", "seed=2"])
+    assert s.seed == 2
+
+
+def test_override_parsed_scenario():
+    s = parse_scenario(BASE, overrides=["clusters.latency=[0,2,15]", "algorithm.self_term=fresh"])
+    assert s.clusters.latency == (0.0, 2.0, 15.0) and s.algorithm.self_term == "fresh"
+
+
+@pytest.mark.parametrize(
+    ("override", "fragments"),
+    [
+        ("leaders.latncy=5", ["--set: leaders.latncy = 5", "did you mean 'latency'?"]),
+        ("leader.latency=5", ["--set: leader = 5", "did you mean 'leaders'?"]),
+        ("sed=3", ["--set: sed = 3", "did you mean 'seed'?"]),
+        ("time=3", ["--set: time = 3", "is a table", "time.dt"]),
+        ("time.dt.x=3", ["--set: time.dt.x = 3", "SECTION.KEY", "time.dt"]),
+        ("leaders.latency", ["--set: leaders.latency: ", "KEY=VALUE"]),
+        ("=5", ["--set: =5", "KEY=VALUE"]),
+    ],
+)
+def test_override_errors(override, fragments):
+    with pytest.raises(ScenarioError) as info:
+        apply_overrides(BASE, [override])
+    assert info.value.source == "--set"
+    for fragment in fragments:
+        assert fragment in str(info.value)
+    fails(BASE, *fragments, overrides=[override])
+
+
+def test_override_source_parameter():
+    with pytest.raises(ScenarioError, match=r"^cli: time\.dtt"):
+        apply_overrides(BASE, ["time.dtt=1"], source="cli")
+
+
+def test_override_into_non_table_is_an_error():
+    with pytest.raises(ScenarioError, match="not a table"):
+        apply_overrides(with_({"time": 3}), ["time.dt=2"])
+
+
+def test_invalid_overridden_value_names_set_as_source():
+    error = fails(BASE, "--set: algorithm.gamma = 2", "in (0, 1]", overrides=["algorithm.gamma=2"])
+    assert error.source == "--set"
+    error = fails(BASE, "--set: time.dt = nan", "finite", overrides=["time.dt=nan"])
+    fails(BASE, "--set: clusters.latency[1] = -1", overrides=["clusters.latency=[0,-1,0]"])
+    # a bad value from the file still names the file
+    fails(with_({"time.dt": 0}), f"{SRC}: time.dt = 0", overrides=["algorithm.gamma=0.3"])
+
+
+def test_override_graph_change_drops_file_params():
+    data = with_({"clusters.neighbors": 4, "clusters.latency": 1})
+    s = parse_scenario(data, source=SRC, overrides=["clusters.graph=complete"])
+    assert s.clusters.graph == "complete" and s.clusters.latency == (1.0,) * 3
+    out = apply_overrides(data, ["clusters.graph=complete"])
+    assert "neighbors" not in out["clusters"] and out["clusters"]["latency"] == 1
+    # params that apply to the new graph stay
+    geo = with_({"clusters.graph": "geometric", "clusters.radius": 0.4, "clusters.max_tries": 7})
+    s = parse_scenario(geo, overrides=["clusters.graph=erdos_renyi", "clusters.p=0.3"])
+    assert (s.clusters.p, s.clusters.max_tries) == (0.3, 7)
+    leaders = with_({"leaders.graph": "switching", "leaders.graphs": ["ring"], "leaders.period": 3})
+    s = parse_scenario(leaders, overrides=["leaders.graph=random"])
+    assert (s.leaders.graph, s.leaders.period, s.leaders.graphs) == ("random", 3, None)
+
+
+def test_override_graph_change_keeps_other_overrides():
+    data = with_({"clusters.neighbors": 4})
+    out = apply_overrides(data, ["clusters.radius=0.5", "clusters.graph=complete"])
+    assert "neighbors" not in out["clusters"] and out["clusters"]["radius"] == 0.5
+    fails(
+        data,
+        "--set: clusters.radius = 0.5",
+        "applies only to graph = 'geometric'",
+        overrides=["clusters.radius=0.5", "clusters.graph=complete"],
+    )
+
+
+def test_override_param_without_graph_change_is_checked():
+    fails(BASE, "--set: clusters.radius = 0.5", "'geometric'", overrides=["clusters.radius=0.5"])
+
+
+def test_override_graph_without_change_of_kind_keeps_params():
+    data = with_({"clusters.neighbors": 4})
+    assert parse_scenario(data, overrides=["clusters.graph=ring"]).clusters.neighbors == 4
+
+
+def test_override_to_invalid_graph_reports_graph():
+    fails(
+        with_({"clusters.neighbors": 4}),
+        "--set: clusters.graph = 'rnig'",
+        "did you mean 'ring'?",
+        overrides=["clusters.graph=rnig"],
+    )
+
+
+# --- round trip --------------------------------------------------------------------------
+
+
+def finite(lo: float, hi: float, **kw) -> st.SearchStrategy[float]:
+    return st.floats(lo, hi, allow_nan=False, allow_infinity=False, **kw)
+
+
+UNIT = finite(0, 1, exclude_min=True)
+
+
+def pair_lists(n: int) -> st.SearchStrategy[list[list[int]]]:
+    if n < 2:
+        return st.just([])
+    pair = st.lists(st.integers(0, n - 1), min_size=2, max_size=2, unique=True)
+    return st.lists(pair, max_size=5)
+
+
+@st.composite
+def scenario_data(draw) -> dict:
+    count = draw(st.integers(1, 4))
+    sizes = draw(st.lists(st.integers(1, 6), min_size=count, max_size=count))
+    clusters: dict = {"sizes": sizes, "graph": draw(st.sampled_from(sorted(CLUSTER_GRAPHS)))}
+    if draw(st.booleans()) and len(set(sizes)) == 1:
+        clusters = {"count": count, "size": sizes[0], "graph": clusters["graph"]}
+    graph = clusters["graph"]
+    if graph == "ring" and draw(st.booleans()):
+        clusters["neighbors"] = 2 * draw(st.integers(1, 4))
+    if graph == "geometric":
+        clusters["radius"] = draw(finite(1e-6, 2))
+    if graph == "erdos_renyi":
+        clusters["p"] = draw(UNIT)
+    if graph in ("geometric", "erdos_renyi") and draw(st.booleans()):
+        clusters["max_tries"] = draw(st.integers(1, 1000))
+    if graph == "edges":
+        clusters["edges"] = [draw(pair_lists(s - 1)) for s in sizes]
+    latency = finite(0, 100)
+    clusters["latency"] = draw(latency | st.lists(latency, min_size=count, max_size=count))
+    clusters["weights"] = draw(st.sampled_from(["metropolis", "paper"]))
+    leaders: dict = {"graph": draw(st.sampled_from(sorted(LEADER_GRAPHS)))}
+    if leaders["graph"] == "edges":
+        leaders["edges"] = draw(pair_lists(count))
+    if leaders["graph"] == "switching":
+        leaders["graphs"] = draw(
+            st.lists(st.sampled_from(["path", "ring", "complete", "star"]), min_size=1)
+        )
+    if leaders["graph"] == "random":
+        leaders.update(p=draw(UNIT), max_tries=draw(st.integers(1, 50)))
+    if leaders["graph"] in ("switching", "random"):
+        leaders["period"] = draw(st.integers(1, 20))
+    leaders["latency"] = draw(latency | st.integers(0, 30))
+    n = sum(sizes)
+    if draw(st.booleans()):
+        low = draw(finite(-1e6, 1e6))
+        initial = {
+            "low": low,
+            "high": low + draw(finite(1e-3, 1e6)),
+            "dim": draw(st.integers(1, 3)),
+        }
+    elif draw(st.booleans()):
+        initial = {"values": draw(st.lists(finite(-1e9, 1e9), min_size=n, max_size=n))}
+    else:
+        dim = draw(st.integers(1, 3))
+        row = st.lists(finite(-1e9, 1e9), min_size=dim, max_size=dim)
+        initial = {"values": draw(st.lists(row, min_size=n, max_size=n))}
+    return {
+        "name": draw(st.text(min_size=1).filter(str.strip)),
+        "description": draw(st.text()),
+        "seed": draw(st.integers(0, 2**63)),
+        "allow_assumption_violations": draw(st.booleans()),
+        "time": {"dt": draw(finite(1e-6, 1e3)), "iterations": draw(st.integers(1, 10**6))},
+        "algorithm": {
+            "gamma": draw(UNIT),
+            "beta": draw(UNIT | st.just(1)),
+            "self_term": draw(st.sampled_from(["delayed", "fresh"])),
+        },
+        "initial": initial,
+        "clusters": clusters,
+        "leaders": leaders,
+        "metrics": {"tolerance": draw(finite(1e-12, 10, exclude_min=True))},
+    }
+
+
+@settings(max_examples=200, deadline=None)
+@given(scenario_data())
+def test_to_dict_round_trip(data):
+    s = parse_scenario(data, source=SRC)
+    d = s.to_dict()
+    text = json.dumps(d, allow_nan=False)
+    again = parse_scenario(json.loads(text))
+    assert again == s
+    assert again.to_dict() == d
+    assert set(d["clusters"]) - {"count", "sizes", "graph", "weights", "latency"} == set(
+        CLUSTER_GRAPHS[s.clusters.graph]
+    )
+    assert set(d["leaders"]) - {"graph", "weights", "latency"} == set(
+        LEADER_GRAPHS[s.leaders.graph]
+    )
+    assert len(s.clusters.latency) == s.clusters.count == len(s.clusters.sizes)
+    if s.initial.values is not None:
+        assert len(s.initial.values) == s.n_agents
+        assert all(len(v) == s.initial.dim for v in s.initial.values)
+    assert math.isfinite(s.time.dt)
