@@ -10,14 +10,24 @@ naming the file, the dotted key, the bad value and what would be valid.
 from __future__ import annotations
 
 import copy
-import math
 import os
 import tomllib
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
-from typing import Any, NoReturn
+from typing import Any
 
-from agentsim.errors import MISSING, ScenarioError, did_you_mean
+from agentsim.errors import MISSING, ScenarioError
+from agentsim.topology import STATIC_LEADER_GRAPHS
+from agentsim.validate import (
+    Context,
+    Edges,
+    Table,
+    alternatives,
+    is_seq,
+    kind_of,
+    unknown_key,
+)
+from agentsim.weights import RULES
 
 __all__ = [
     "AlgorithmSpec",
@@ -51,8 +61,7 @@ LEADER_GRAPHS = {
     "switching": ("graphs", "period"),
     "random": ("p", "period", "max_tries"),
 }
-STATIC_LEADER_GRAPHS = ("path", "ring", "complete", "star")
-WEIGHTS = ("metropolis", "paper")
+WEIGHTS = RULES
 SELF_TERMS = ("delayed", "fresh")
 SECTIONS = {
     "time": ("dt", "iterations"),
@@ -67,8 +76,6 @@ SECTIONS = {
 }
 TOP_KEYS = ("name", "description", "seed", "allow_assumption_violations")
 _GRAPH_KINDS = {"clusters": CLUSTER_GRAPHS, "leaders": LEADER_GRAPHS}
-
-Edges = tuple[tuple[int, int], ...]
 
 
 @dataclass(frozen=True, slots=True)
@@ -138,7 +145,7 @@ class ClustersSpec:
 
     def __post_init__(self) -> None:
         lat = self.latency
-        lat = tuple(map(float, lat)) if _is_seq(lat) else (float(lat),) * self.count
+        lat = tuple(map(float, lat)) if is_seq(lat) else (float(lat),) * self.count
         object.__setattr__(self, "latency", lat)
 
 
@@ -230,158 +237,13 @@ def _lists(value: Any) -> Any:
     return [_lists(v) for v in value] if isinstance(value, tuple) else value
 
 
-def _is_seq(value: object) -> bool:
-    return isinstance(value, list | tuple)
-
-
-def _is_int(value: object) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool)
-
-
-def _kind(value: object) -> str:
-    if isinstance(value, bool):
-        return "a boolean"
-    if isinstance(value, float):
-        return "a float" if math.isfinite(value) else "a non-finite float"
-    names = {int: "an integer", str: "a string", list: "a list", tuple: "a list", dict: "a table"}
-    return names.get(type(value), "a table" if isinstance(value, Mapping) else type(value).__name__)
-
-
-def _alts(choices: Sequence[str]) -> str:
-    return ", ".join(repr(c) for c in choices)
-
-
-def _unknown(source: str, key: str, value: object, allowed: Sequence[str]) -> ScenarioError:
-    word = key.rpartition(".")[2]
-    where = f"in [{key.rpartition('.')[0]}]" if "." in key else "at the top level"
-    hint = did_you_mean(word, allowed)
-    return ScenarioError(
-        source, key, value, f"unknown key {where}; allowed: {_alts(allowed)}{hint}"
-    )
-
-
-@dataclass
-class _Ctx:
-    """Raises errors with the right source, and checks single values."""
-
-    source: str
-    overridden: frozenset[str]
-
-    def fail(self, key: str, value: object, problem: str) -> NoReturn:
-        from_set = key.split("[")[0] in self.overridden
-        raise ScenarioError("--set" if from_set else self.source, key, value, problem)
-
-    def number(self, key: str, value: Any, ok: Callable = bool, allowed: str = "") -> float:
-        rule = f" {allowed}" if allowed else ""
-        if not isinstance(value, int | float) or isinstance(value, bool):
-            self.fail(key, value, f"must be a finite number{rule}, not {_kind(value)}")
-        try:
-            x = float(value)
-        except OverflowError:
-            x = math.inf
-        if not math.isfinite(x):
-            self.fail(key, value, f"must be a finite number{rule}")
-        if allowed and not ok(x):
-            self.fail(key, value, f"must be{rule}")
-        return x
-
-    def integer(self, key: str, value: Any, ok: Callable, allowed: str) -> int:
-        if not _is_int(value):
-            self.fail(key, value, f"must be an integer {allowed}, not {_kind(value)}")
-        if not ok(value):
-            self.fail(key, value, f"must be an integer {allowed}")
-        return value
-
-    def choice(self, key: str, value: Any, choices: Sequence[str]) -> str:
-        if not isinstance(value, str) or value not in choices:
-            hint = did_you_mean(value, choices) if isinstance(value, str) else ""
-            self.fail(key, value, f"must be one of {_alts(choices)}{hint}")
-        return value
-
-    def pairs(self, key: str, value: Any, n: int, what: str, where: str = "") -> Edges:
-        """A list of ``[i, j]`` index pairs, ``0 <= i != j < n``."""
-        if not _is_seq(value):
-            self.fail(key, value, f"must be a list of [i, j] pairs of {what} indices")
-        for k, pair in enumerate(value):
-            if not (_is_seq(pair) and len(pair) == 2 and all(map(_is_int, pair))):
-                self.fail(f"{key}[{k}]", pair, "must be a pair [i, j] of integers")
-            if pair[0] == pair[1]:
-                self.fail(f"{key}[{k}]", pair, "is a self-loop; i and j must differ")
-            if not all(0 <= i < n for i in pair):
-                valid = f"in 0..{n - 1}" if n else "impossible: there are none"
-                self.fail(
-                    f"{key}[{k}]", pair, f"{what} indices must be {valid} ({n} {what}s{where})"
-                )
-        return tuple((int(i), int(j)) for i, j in value)
-
-
-class _Table:
-    """One table of the scenario, its unknown keys already rejected."""
-
-    def __init__(self, ctx: _Ctx, name: str, data: Any, allowed: Sequence[str]):
-        self.ctx, self.name = ctx, name
-        if not isinstance(data, Mapping):
-            ctx.fail(name, data, f"must be a table ([{name}]) with keys {_alts(allowed)}")
-        self.data = data
-        for key, value in data.items():
-            if key not in allowed:
-                raise _unknown(ctx.source, self.key(str(key)), value, allowed)
-
-    def key(self, k: str) -> str:
-        return f"{self.name}.{k}" if self.name else k
-
-    def get(self, k: str, default: Any = MISSING) -> Any:
-        return self.data.get(k, default)
-
-    def _value(self, k: str, default: Any, what: str) -> Any:
-        value = self.data.get(k, MISSING)
-        if value is MISSING and default is MISSING:
-            self.ctx.fail(self.key(k), MISSING, f"is required ({what})")
-        return value
-
-    def number(self, k: str, default: Any, ok: Callable, allowed: str) -> Any:
-        value = self._value(k, default, f"a finite number {allowed}")
-        return default if value is MISSING else self.ctx.number(self.key(k), value, ok, allowed)
-
-    def integer(self, k: str, default: Any, ok: Callable, allowed: str) -> Any:
-        value = self._value(k, default, f"an integer {allowed}")
-        return default if value is MISSING else self.ctx.integer(self.key(k), value, ok, allowed)
-
-    def choice(self, k: str, default: str, choices: Sequence[str]) -> str:
-        return self.ctx.choice(self.key(k), self.data.get(k, default), choices)
-
-    def latency(self, count: int | None) -> Any:
-        """Seconds >= 0: one number, or (if ``count``) a list of one per cluster."""
-        value = self.data.get("latency", 0.0)
-        if count is None or not _is_seq(value):
-            return self.ctx.number(self.key("latency"), value, lambda x: x >= 0, ">= 0 (seconds)")
-        if len(value) != count:
-            self.ctx.fail(self.key("latency"), value, f"must have one entry per cluster ({count})")
-        return tuple(
-            self.ctx.number(f"{self.key('latency')}[{a}]", v, lambda x: x >= 0, ">= 0 (seconds)")
-            for a, v in enumerate(value)
-        )
-
-    def graph(self, default: str) -> str:
-        """Read ``graph`` and reject the parameters of other graph kinds."""
-        kinds = _GRAPH_KINDS[self.name]
-        graph = self.choice("graph", default, tuple(kinds))
-        for k, value in self.data.items():
-            users = [g for g, params in kinds.items() if k in params]
-            if users and graph not in users:
-                only = " or ".join(f"graph = {g!r}" for g in users)
-                problem = f"applies only to {only} ({self.key('graph')} is {graph!r})"
-                self.ctx.fail(self.key(k), value, problem)
-        return graph
-
-
-def _clusters(ctx: _Ctx, t: _Table) -> ClustersSpec:
+def _clusters(ctx: Context, t: Table) -> ClustersSpec:
     at_least_1 = (lambda n: n >= 1), ">= 1"
     size, sizes = t.get("size"), t.get("sizes")
     if size is not MISSING and sizes is not MISSING:
         ctx.fail("clusters.sizes", sizes, "give exactly one of clusters.size and clusters.sizes")
     if sizes is not MISSING:
-        if not _is_seq(sizes) or not sizes:
+        if not is_seq(sizes) or not sizes:
             ctx.fail("clusters.sizes", sizes, "must be a non-empty list of integers >= 1")
         sizes = tuple(
             ctx.integer(f"clusters.sizes[{a}]", s, *at_least_1) for a, s in enumerate(sizes)
@@ -399,14 +261,12 @@ def _clusters(ctx: _Ctx, t: _Table) -> ClustersSpec:
             "is required: give clusters.count and clusters.size (agents per cluster, "
             "including the leader), or clusters.sizes (one per cluster)",
         )
-    graph = t.graph("ring")
+    graph = t.graph("ring", CLUSTER_GRAPHS)
     edges = None
     if graph == "edges":
-        value = t._value("edges", MISSING, "a list of [i, j] follower pairs, or one per cluster")
+        value = t.raw("edges", MISSING, "a list of [i, j] follower pairs, or one per cluster")
         per_cluster = (
-            _is_seq(value)
-            and bool(value)
-            and all(_is_seq(e) and all(map(_is_seq, e)) for e in value)
+            is_seq(value) and bool(value) and all(is_seq(e) and all(map(is_seq, e)) for e in value)
         )
         if per_cluster and len(value) != count:
             ctx.fail("clusters.edges", value, f"must have one edge list per cluster ({count})")
@@ -431,19 +291,21 @@ def _clusters(ctx: _Ctx, t: _Table) -> ClustersSpec:
     )
 
 
-def _leaders(ctx: _Ctx, t: _Table, count: int) -> LeadersSpec:
-    graph = t.graph("complete")
+def _leaders(ctx: Context, t: Table, count: int) -> LeadersSpec:
+    graph = t.graph("complete", LEADER_GRAPHS)
     edges = graphs = None
     if graph == "edges":
-        value = t._value("edges", MISSING, "a list of [a, b] cluster index pairs")
+        value = t.raw("edges", MISSING, "a list of [a, b] cluster index pairs")
         edges = ctx.pairs("leaders.edges", value, count, "cluster")
     if graph == "switching":
-        value = t._value("graphs", MISSING, f"a non-empty list of {_alts(STATIC_LEADER_GRAPHS)}")
-        if not _is_seq(value) or not value:
+        value = t.raw(
+            "graphs", MISSING, f"a non-empty list of {alternatives(STATIC_LEADER_GRAPHS)}"
+        )
+        if not is_seq(value) or not value:
             ctx.fail(
                 "leaders.graphs",
                 value,
-                f"must be a non-empty list of {_alts(STATIC_LEADER_GRAPHS)}",
+                f"must be a non-empty list of {alternatives(STATIC_LEADER_GRAPHS)}",
             )
         graphs = tuple(
             ctx.choice(f"leaders.graphs[{i}]", g, STATIC_LEADER_GRAPHS) for i, g in enumerate(value)
@@ -460,7 +322,7 @@ def _leaders(ctx: _Ctx, t: _Table, count: int) -> LeadersSpec:
     )
 
 
-def _initial(ctx: _Ctx, t: _Table, n_agents: int) -> InitialSpec:
+def _initial(ctx: Context, t: Table, n_agents: int) -> InitialSpec:
     values = t.get("values")
     if values is MISSING:
         low = t.number("low", -4.0, bool, "")
@@ -472,15 +334,15 @@ def _initial(ctx: _Ctx, t: _Table, n_agents: int) -> InitialSpec:
     for k in ("low", "high"):
         if k in t.data:
             ctx.fail(f"initial.{k}", t.data[k], "cannot be given together with initial.values")
-    if not _is_seq(values) or len(values) != n_agents:
-        n = f"{len(values)} entries" if _is_seq(values) else _kind(values)
+    if not is_seq(values) or len(values) != n_agents:
+        n = f"{len(values)} entries" if is_seq(values) else kind_of(values)
         ctx.fail("initial.values", values, f"must have one entry per agent ({n_agents}), not {n}")
-    if not _is_seq(values[0]):
+    if not is_seq(values[0]):
         rows = tuple((ctx.number(f"initial.values[{i}]", v),) for i, v in enumerate(values))
     else:
         dim = len(values[0])
         for i, row in enumerate(values):
-            if not _is_seq(row) or len(row) != dim or not dim:
+            if not is_seq(row) or len(row) != dim or not dim:
                 ctx.fail(
                     f"initial.values[{i}]",
                     row,
@@ -514,14 +376,14 @@ def _split_override(text: str, source: str) -> tuple[str, Any]:
             problem = f"is a table; set one of its keys, e.g. {key}.{SECTIONS[key][0]}=..."
             raise ScenarioError(source, key, value, problem)
         if key not in TOP_KEYS:
-            raise _unknown(source, key, value, TOP_KEYS + tuple(SECTIONS))
+            raise unknown_key(source, key, value, TOP_KEYS + tuple(SECTIONS))
     elif section not in SECTIONS:
-        raise _unknown(source, section, value, tuple(SECTIONS))
+        raise unknown_key(source, section, value, tuple(SECTIONS))
     elif "." in sub:
         problem = f"a key is KEY or SECTION.KEY, e.g. {section}.{SECTIONS[section][0]}"
         raise ScenarioError(source, key, value, problem)
     elif sub not in SECTIONS[section]:
-        raise _unknown(source, key, value, SECTIONS[section])
+        raise unknown_key(source, key, value, SECTIONS[section])
     return key, value
 
 
@@ -586,15 +448,15 @@ def parse_scenario(
     if not isinstance(data, Mapping):
         raise ScenarioError(source, "", data, "a scenario must be a table of keys")
     data, overridden = _apply(data, overrides, "--set")
-    ctx = _Ctx(source, overridden)
-    top = _Table(ctx, "", data, TOP_KEYS + tuple(SECTIONS))
-    tables = {s: _Table(ctx, s, data.get(s, {}), keys) for s, keys in SECTIONS.items()}
+    ctx = Context(source, overridden)
+    top = Table(ctx, "", data, TOP_KEYS + tuple(SECTIONS))
+    tables = {s: Table(ctx, s, data.get(s, {}), keys) for s, keys in SECTIONS.items()}
     name = top.get("name")
     if not isinstance(name, str) or not name.strip():
         ctx.fail("name", name, "is required: a non-empty string")
     description = top.get("description", "")
     if not isinstance(description, str):
-        ctx.fail("description", description, f"must be a string, not {_kind(description)}")
+        ctx.fail("description", description, f"must be a string, not {kind_of(description)}")
     allow = top.get("allow_assumption_violations", False)
     if not isinstance(allow, bool):
         ctx.fail("allow_assumption_violations", allow, "must be true or false")

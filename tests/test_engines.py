@@ -1,4 +1,4 @@
-"""The two engines against each other and against MODEL.md's update equations written out literally."""
+"""The engines against each other and against MODEL.md's update equations written out."""
 
 from __future__ import annotations
 

@@ -14,7 +14,6 @@ from agentsim.network import Network, build_network, check_assumptions
 from agentsim.topology import erdos_renyi_graph, geometric_graph, leader_schedule
 
 TOL = 1e-12
-ADVICE = "; use metropolis weights or set allow_assumption_violations = true"
 
 
 def network(
@@ -187,21 +186,21 @@ def test_graphs_are_drawn_cluster_by_cluster_then_leaders_from_one_rng():
     rng = np.random.default_rng(21)
     g0 = geometric_graph(6, 0.5, rng)
     g1 = geometric_graph(4, 0.5, rng)
-    sched = leader_schedule("random", 2, 5, rng, p=0.7)
+    g2 = geometric_graph(3, 0.5, rng)
+    sched = leader_schedule("random", 3, 10, rng, p=0.5)
     net = network(
-        (7, 5),
-        "geometric",
-        {"radius": 0.5},
-        leader_kind="random",
-        leader_params={"p": 0.7},
-        seed=21,
+        (7, 5, 4), "geometric", {"radius": 0.5}, leader_kind="random", leader_params={"p": 0.5}, seed=21
     )
     assert edge_set(net.follower_graphs[0]) == edge_set(g0)
     assert edge_set(net.follower_graphs[1]) == edge_set(g1)
+    assert edge_set(net.follower_graphs[2]) == edge_set(g2)
     assert nx.get_node_attributes(net.follower_graphs[0], "pos") == nx.get_node_attributes(
         g0, "pos"
     )
     assert net.schedule.at.tolist() == sched.at.tolist()
+    assert [edge_set(g) for g in net.schedule.graphs] == [edge_set(g) for g in sched.graphs]
+    assert len(sched.graphs) > 1  # the check above compares more than one draw
+    assert net.leader_weights.shape == (len(sched.graphs), 3, 3)
 
 
 def test_same_seed_same_network():
@@ -237,34 +236,43 @@ def test_paper_weights_on_irregular_follower_graph_raise_naming_cluster_and_rule
     net = network((5, 5), "path", {}, "paper", "complete")
     with pytest.raises(AssumptionError) as err:
         check_assumptions(net, "paper", "metropolis")
-    assert str(err.value) == (
-        "Assumption 1: cluster 0 (weights = 'paper'): W is not symmetric "
-        "(|w_ij - w_ji| up to 0.1667) (and 3 more)" + ADVICE
-    )
+    message = str(err.value)
+    assert "Assumption 1: cluster 0 (weights = 'paper')" in message
+    assert "not symmetric (|w_ij - w_ji| up to 0.1667)" in message
+    assert "(and 3 more)" in message  # asymmetry and column sums, in both clusters
+    assert "allow_assumption_violations = true" in message
+    assert "cluster 1" not in message
 
 
 def test_paper_weights_on_geometric_follower_graph_raise():
     net = network((13,), "geometric", {"radius": 0.4}, "paper", seed=1)
     degrees = {d for _, d in net.follower_graphs[0].degree()}
     assert len(degrees) > 1  # the drawn graph is irregular
-    with pytest.raises(AssumptionError, match=r"^Assumption 1: cluster 0 \(weights = 'paper'\)"):
+    with pytest.raises(AssumptionError, match=r"Assumption 1: cluster 0 \(weights = 'paper'\)"):
         check_assumptions(net, "paper", "metropolis")
 
 
 def test_only_the_irregular_cluster_is_named():
     net = network((4, 4), "edges", {"edges": [[[0, 1], [1, 2], [2, 0]], [[0, 1], [1, 2]]]}, "paper")
-    with pytest.raises(AssumptionError, match=r"^Assumption 1: cluster 1 \(weights = 'paper'\)"):
+    with pytest.raises(AssumptionError) as err:
         check_assumptions(net, "paper", "metropolis")
+    assert "Assumption 1: cluster 1 (weights = 'paper')" in str(err.value)
+    assert "(and 1 more)" in str(err.value)
+    assert "cluster 0" not in str(err.value)
 
 
 def test_paper_weights_on_path_leader_graph_raise_naming_graph_iteration_and_rule():
     net = network((1, 1, 1), leader_kind="path", leader_rule="paper")
     with pytest.raises(AssumptionError) as err:
         check_assumptions(net, "metropolis", "paper")
-    assert str(err.value) == (
-        "Assumption 2: leader graph 'path', first used at iteration 0 (weights = 'paper'): "
-        "V is not symmetric (|w_ij - w_ji| up to 0.1667) (and 1 more)" + ADVICE
+    message = str(err.value)
+    assert (
+        "Assumption 2: leader graph 'path', first used at iteration 0 (weights = 'paper')"
+        in message
     )
+    assert "not symmetric (|w_ij - w_ji| up to 0.1667)" in message
+    assert "(and 1 more)" in message
+    assert "Assumption 1" not in message
 
 
 def test_leader_graph_problem_names_its_first_iteration():
@@ -275,12 +283,11 @@ def test_leader_graph_problem_names_its_first_iteration():
         leader_rule="paper",
         iterations=12,
     )
-    with pytest.raises(
-        AssumptionError, match=r"^Assumption 2: leader graph graphs\[1\] = 'path', "
-    ):
+    with pytest.raises(AssumptionError, match=r"Assumption 2: leader graph graphs\[1\] = 'path', "):
         check_assumptions(net, "metropolis", "paper")
     with pytest.warns(AssumptionWarning):
         problems = check_assumptions(net, "metropolis", "paper", allow=True)
+    assert len(problems) == 2
     assert all("first used at iteration 4 " in p for p in problems)
 
 
@@ -297,32 +304,42 @@ def test_unused_leader_graph_is_not_checked():
 
 
 def test_allow_returns_problems_and_warns_each():
-    net = network((5, 5), "path", {}, "paper", "path", {}, "paper")
+    net = network((5, 5, 1), "path", {}, "paper", "path", {}, "paper")
     with pytest.warns(AssumptionWarning) as record:
         problems = check_assumptions(net, "paper", "paper", allow=True)
-    assert problems == [
-        "Assumption 1: cluster 0 (weights = 'paper'): W is not symmetric "
-        "(|w_ij - w_ji| up to 0.1667)",
-        "Assumption 1: cluster 0 (weights = 'paper'): W is column sums range 0.8333..1.167, not 1",
-        "Assumption 1: cluster 1 (weights = 'paper'): W is not symmetric "
-        "(|w_ij - w_ji| up to 0.1667)",
-        "Assumption 1: cluster 1 (weights = 'paper'): W is column sums range 0.8333..1.167, not 1",
-        "Assumption 2: leader graph 'path', first used at iteration 0 (weights = 'paper'): "
-        "V is not symmetric (|w_ij - w_ji| up to 0.1667)",
-        "Assumption 2: leader graph 'path', first used at iteration 0 (weights = 'paper'): "
-        "V is column sums range 0.8333..1.333, not 1",
-    ]
+    expected = [
+        ("Assumption 1: cluster 0 (weights = 'paper')", "symmetric", "0.1667"),
+        ("Assumption 1: cluster 0 (weights = 'paper')", "column sums", "0.8333..1.167"),
+        ("Assumption 1: cluster 1 (weights = 'paper')", "symmetric", "0.1667"),
+        ("Assumption 1: cluster 1 (weights = 'paper')", "column sums", "0.8333..1.167"),
+        ("Assumption 2: leader graph 'path', first used at iteration 0 (weights = 'paper')",
+         "symmetric", "0.1667"),
+        ("Assumption 2: leader graph 'path', first used at iteration 0 (weights = 'paper')",
+         "column sums", "0.8333..1.333"),
+    ]  # fmt: skip
+    assert len(problems) == len(expected)
+    for problem, parts in zip(problems, expected, strict=True):
+        assert all(part in problem for part in parts), (problem, parts)
     assert [str(w.message) for w in record] == problems
     assert all(w.category is AssumptionWarning for w in record)
+
+
+def test_problems_name_the_source():
+    net = network((5,), "path", {}, "paper")
+    with pytest.raises(AssumptionError, match=r"^case\.toml: Assumption 1: cluster 0"):
+        check_assumptions(net, "paper", "metropolis", source="case.toml")
 
 
 def test_disconnected_follower_graph_violates_assumption_1():
     net = network((4,), "edges", {"edges": [[[0, 1]]]})
     expected = "Assumption 1: cluster 0 (weights = 'metropolis'): follower graph is not connected"
-    with pytest.raises(AssumptionError, match="^" + re.escape(expected + ADVICE) + "$"):
+    with pytest.raises(AssumptionError, match=re.escape(expected)) as err:
         check_assumptions(net, "metropolis", "metropolis")
+    assert "more)" not in str(err.value)
     with pytest.warns(AssumptionWarning, match=re.escape(expected)):
-        assert check_assumptions(net, "metropolis", "metropolis", allow=True) == [expected]
+        problems = check_assumptions(net, "metropolis", "metropolis", allow=True)
+    assert len(problems) == 1
+    assert problems[0].endswith(expected)
 
 
 def test_one_or_no_follower_needs_no_follower_edge():
@@ -333,7 +350,10 @@ def test_one_or_no_follower_needs_no_follower_edge():
 def test_disconnected_leader_graph_violates_assumption_3():
     net = network((2, 2, 2), "path", leader_kind="edges", leader_params={"edges": [[0, 1]]})
     expected = "Assumption 3: leader graph edges, first used at iteration 0: not connected"
-    with pytest.raises(AssumptionError, match="^" + re.escape(expected + ADVICE) + "$"):
+    with pytest.raises(AssumptionError, match=re.escape(expected)) as err:
         check_assumptions(net, "metropolis", "metropolis")
+    assert "more)" not in str(err.value)
     with pytest.warns(AssumptionWarning):
-        assert check_assumptions(net, "metropolis", "metropolis", allow=True) == [expected]
+        problems = check_assumptions(net, "metropolis", "metropolis", allow=True)
+    assert len(problems) == 1
+    assert problems[0].endswith(expected)
