@@ -12,6 +12,8 @@ Both engines compute them with :class:`Measures`, at every iteration.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = [
@@ -33,13 +35,16 @@ def diameter(points: np.ndarray) -> float:
     """Largest Euclidean distance between two rows of ``points`` (shape ``(n, dim)``).
 
     Exact: ``max - min`` for ``dim = 1``, otherwise all pairs, in blocks of
-    rows to bound memory.
+    rows to bound memory.  A NaN anywhere gives NaN, otherwise an infinite
+    coordinate gives inf, so a diverged run never looks like agreement.
 
     >>> diameter(np.array([[0.0, 0.0], [3.0, 4.0], [1.0, 1.0]]))
     5.0
     """
     if points.shape[0] < 2:
         return 0.0
+    if not np.isfinite(points).all():
+        return math.nan if np.isnan(points).any() else math.inf
     if points.shape[1] == 1:
         return float(points.max() - points.min())
     best = 0.0

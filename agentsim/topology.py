@@ -248,7 +248,11 @@ def leader_schedule(
     if kind == "edges":
         g = edges_graph(r, edges or ())
         return LeaderSchedule((g,), np.zeros(iterations, int), ("edges",))
+    if period < 1:
+        raise NetworkError(f"leader graph period must be >= 1 iteration, got {period!r}")
     if kind == "switching":
+        if not graphs:
+            raise NetworkError("switching leader graph needs at least one graph in `graphs`")
         built = tuple(static_graph(name, r) for name in graphs)
         at = (np.arange(iterations) // period) % len(built)
         labels = tuple(f"graphs[{i}] = {name!r}" for i, name in enumerate(graphs))

@@ -75,8 +75,10 @@ def weight_problems(m: np.ndarray) -> list[str]:
     Returns an empty list for a valid matrix, otherwise one short phrase per
     problem, with the worst offending value.
 
-    >>> weight_problems(paper_weights(nx.path_graph(3)))
-    ['is not symmetric (|w_ij - w_ji| up to 0.1667)', 'has column sums 0.8333..1.333, not 1']
+    >>> for problem in weight_problems(paper_weights(nx.path_graph(3))):
+    ...     print(problem)
+    is not symmetric (|w_ij - w_ji| up to 0.1667)
+    has column sums that differ from 1 by up to 0.333
     """
     problems = []
     if m.size == 0:
@@ -87,9 +89,9 @@ def weight_problems(m: np.ndarray) -> list[str]:
     if asym > TOLERANCE:
         problems.append(f"is not symmetric (|w_ij - w_ji| up to {asym:.4g})")
     for axis, what in ((1, "row"), (0, "column")):
-        sums = m.sum(axis=axis)
-        if np.abs(sums - 1.0).max() > TOLERANCE:
-            problems.append(f"has {what} sums {sums.min():.4g}..{sums.max():.4g}, not 1")
+        off = np.abs(m.sum(axis=axis) - 1.0).max()
+        if off > TOLERANCE:
+            problems.append(f"has {what} sums that differ from 1 by up to {off:.3g}")
     diag = np.diag(m)
     if (diag <= 0).any():
         problems.append(f"has a diagonal entry {diag.min():.4g}, not positive")

@@ -189,7 +189,12 @@ def test_graphs_are_drawn_cluster_by_cluster_then_leaders_from_one_rng():
     g2 = geometric_graph(3, 0.5, rng)
     sched = leader_schedule("random", 3, 10, rng, p=0.5)
     net = network(
-        (7, 5, 4), "geometric", {"radius": 0.5}, leader_kind="random", leader_params={"p": 0.5}, seed=21
+        (7, 5, 4),
+        "geometric",
+        {"radius": 0.5},
+        leader_kind="random",
+        leader_params={"p": 0.5},
+        seed=21,
     )
     assert edge_set(net.follower_graphs[0]) == edge_set(g0)
     assert edge_set(net.follower_graphs[1]) == edge_set(g1)
@@ -309,13 +314,13 @@ def test_allow_returns_problems_and_warns_each():
         problems = check_assumptions(net, "paper", "paper", allow=True)
     expected = [
         ("Assumption 1: cluster 0 (weights = 'paper')", "symmetric", "0.1667"),
-        ("Assumption 1: cluster 0 (weights = 'paper')", "column sums", "0.8333..1.167"),
+        ("Assumption 1: cluster 0 (weights = 'paper')", "column sums", "by up to 0.167"),
         ("Assumption 1: cluster 1 (weights = 'paper')", "symmetric", "0.1667"),
-        ("Assumption 1: cluster 1 (weights = 'paper')", "column sums", "0.8333..1.167"),
+        ("Assumption 1: cluster 1 (weights = 'paper')", "column sums", "by up to 0.167"),
         ("Assumption 2: leader graph 'path', first used at iteration 0 (weights = 'paper')",
          "symmetric", "0.1667"),
         ("Assumption 2: leader graph 'path', first used at iteration 0 (weights = 'paper')",
-         "column sums", "0.8333..1.333"),
+         "column sums", "by up to 0.333"),
     ]  # fmt: skip
     assert len(problems) == len(expected)
     for problem, parts in zip(problems, expected, strict=True):

@@ -148,7 +148,7 @@ def test_problems_of_paper_path_of_three():
     assert "symmetric" in problems[0]
     assert "0.1667" in problems[0]  # |1/2 - 1/3|
     assert "column sums" in problems[1]
-    assert "0.8333..1.333" in problems[1]  # 1/2 + 1/3 and 1/3 + 1/2 + 1/2
+    assert "by up to 0.333" in problems[1]  # 1/3 + 1/2 + 1/2 = 4/3
 
 
 def test_problems_negative_weight():
@@ -170,7 +170,7 @@ def test_problems_row_and_column_sums():
     assert len(problems) == 2
     assert "row sums" in problems[0]
     assert "column sums" in problems[1]
-    assert all("0.75..0.75" in p for p in problems)
+    assert all("by up to 0.25" in p for p in problems)
 
 
 def test_problems_tolerate_rounding_below_1e_12():
