@@ -1,15 +1,21 @@
-"""Followers and leaders: SimPy processes that send their state and update it.
+"""Agents and their update rules.
 
-Each agent runs the loop of :mod:`agentsim.scheduler`: at iteration ``k`` it
-sends ``x(k)`` on its channels, waits for the deliveries, and computes
-``x(k+1)`` from its own history and its inbox (Algorithm 1, MODEL.md
-"Updates").  An agent reads another agent's state only from its inbox, that
-is, from a delivered :class:`~agentsim.channels.Message`.
+Every follower and leader is an :class:`Agent`: a SimPy process that, at each
+iteration ``k``, sends its state ``x(k)`` as one :class:`~agentsim.channels.Message`
+on each of its channels.  An agent's state exists for the others only as the
+messages delivered into their inboxes.
 
-An agent keeps its own states ``x(k - H + 1) .. x(k)`` in a ring of ``H``
-rows, enough for its self term ``x(k - s)``; the ring is a view into an array
-the engine owns, so that recording all states is one copy, but each agent
-touches only its own column.
+The update rules of Algorithm 1 (Eq. (1) and (2), MODEL.md "Updates") are
+applied to all followers (:class:`FollowerRule`) and all leaders
+(:class:`LeaderRule`) at once in the update phase: each agent's new state is
+computed from *its own* history and *its own* inbox slots only, but as one
+sparse product over every inbox instead of ``N`` small Python computations,
+which would cost more than all the messaging.
+
+Agents keep their own states ``x(k - H + 1) .. x(k)`` in a ring of ``H`` rows:
+row ``k % H`` of an array ``(H, N, dim)`` the engine owns, column ``i`` for
+agent ``i``.  Every row starts as ``x(0)``, which is also the model's value of
+``x(t)`` for ``t <= 0``.
 """
 
 from __future__ import annotations
@@ -17,158 +23,177 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import scipy.sparse as sp
 
 from agentsim.channels import Channel, Inboxes, Message
 from agentsim.scheduler import Scheduler
 
-__all__ = ["Agent", "Follower", "Leader"]
+__all__ = ["Agent", "FollowerRule", "LeaderRule"]
 
 
 class Agent:
-    """What followers and leaders share: identity, history ring, sending.
+    """One follower or leader: a process sending ``x(k)`` at every iteration.
 
     Parameters
     ----------
     ident : int
         Agent id.
+    role : str
+        ``"follower"`` or ``"leader"``.
     scheduler : Scheduler
-        Provides the phase events.
-    history : numpy.ndarray, shape (H, dim)
-        Ring of the agent's own states, every row initialised to ``x(0)``;
-        ``x(k)`` lives in row ``k % H``.
-    self_delay : int
-        ``s``: the self term uses ``x(k - s)`` (``s <= H - 1``), iterations.
-    inboxes : Inboxes
-        The agent reads its own slots of it.
+        Its :attr:`~agentsim.scheduler.Scheduler.sending` event wakes the agent.
+    history : numpy.ndarray, shape (H, N, dim)
+        The ring of states; the agent reads its own column only.
     channels : sequence of Channel
-        Where it sends its state each iteration.
+        Where it sends; one message per channel per iteration.
     """
+
+    __slots__ = ("channels", "history", "ident", "process", "role", "scheduler")
 
     def __init__(
         self,
         ident: int,
+        role: str,
         scheduler: Scheduler,
         history: np.ndarray,
-        self_delay: int,
-        inboxes: Inboxes,
         channels: Sequence[Channel],
     ):
-        if not 0 <= self_delay < history.shape[0]:
-            raise ValueError(
-                f"agent {ident}: self delay {self_delay} needs a history of more than "
-                f"{self_delay} rows, got {history.shape[0]}"
-            )
         self.ident = ident
+        self.role = role
         self.scheduler = scheduler
         self.history = history
-        self.self_delay = self_delay
-        self.received = inboxes.state_of(ident)
         self.channels = tuple(channels)
         self.process = scheduler.env.process(self._run())
 
-    def state(self, k: int) -> np.ndarray:
-        """Own state ``x(k)``; ``x(0)`` for ``k < 0`` (valid for ``k`` in the ring's window)."""
-        return self.history[max(k, 0) % self.history.shape[0]]
-
-    def send(self, k: int) -> None:
-        """Send ``x(k)`` on every channel, as one message each."""
-        message = Message(self.ident, k, self.state(k).copy())
-        for channel in self.channels:
-            channel.send(message)
-
-    def update(self, k: int) -> np.ndarray:
-        """Compute ``x(k+1)``; implemented by :class:`Follower` and :class:`Leader`."""
-        raise NotImplementedError
+    def __repr__(self) -> str:
+        return f"<{self.role} {self.ident}>"
 
     def _run(self):
-        sched = self.scheduler
-        ring = self.history.shape[0]
+        scheduler, ident, channels = self.scheduler, self.ident, self.channels
+        history = self.history
+        ring = history.shape[0]
         while True:
-            k = yield sched.sending
-            self.send(k)
-            yield sched.updating
-            self.history[(k + 1) % ring] = self.update(k)
+            k = yield scheduler.sending
+            message = Message(ident, k, history[k % ring, ident].copy())
+            for channel in channels:
+                channel.send(message)
 
 
-class Follower(Agent):
-    """A follower of one cluster (Eq. (1)): fast consensus with step ``gamma``.
+def _slot_matrix(rows: int, entries: Sequence[tuple[int, int, float]], slots: int) -> sp.csr_array:
+    """Sparse ``(rows, slots)`` matrix from ``(row, slot, weight)`` entries."""
+    if not entries:
+        return sp.csr_array((rows, slots))
+    r, c, v = zip(*entries, strict=True)
+    return sp.csr_array((v, (r, c)), shape=(rows, slots))
+
+
+class FollowerRule:
+    """Eq. (1) for every follower, from its inbox:
 
     ``x_i(k+1) = (1 - gamma) [w_ii x_i(k - s) + sum_j w_ij x_j(k - d)] + gamma x_l(k - d)``,
-    where the ``x_j`` and ``x_l`` are the freshest received values.
+
+    where ``x_j`` and ``x_l`` are the freshest states delivered to ``i`` and
+    ``s`` is its cluster's self delay (iterations).
 
     Parameters
     ----------
-    weights : numpy.ndarray, shape (m,)
-        ``w_ij`` for the agent's first ``m`` inbox slots (its ``G_a``
-        neighbours); the last slot is its leader.
-    self_weight : float
-        ``w_ii``.
-    gamma : float
-        Step size towards the leader, in (0, 1].
-    """
-
-    def __init__(self, *args, weights: np.ndarray, self_weight: float, gamma: float, **kwargs):
-        super().__init__(*args, **kwargs)
-        self.weights = np.asarray(weights, dtype=float)
-        self.self_weight = float(self_weight)
-        self.gamma = float(gamma)
-        if self.received.shape[0] != self.weights.size + 1:
-            raise ValueError(
-                f"follower {self.ident}: {self.weights.size} weights need "
-                f"{self.weights.size + 1} inbox slots (neighbours and leader), "
-                f"got {self.received.shape[0]}"
-            )
-
-    def update(self, k: int) -> np.ndarray:
-        received = self.received
-        mix = self.self_weight * self.state(k - self.self_delay) + self.weights @ received[:-1]
-        return (1.0 - self.gamma) * mix + self.gamma * received[-1]
-
-
-class Leader(Agent):
-    """The leader of one cluster (Eq. (2)): slow consensus with other leaders, step ``beta``.
-
-    ``x_l(k+1) = (1 - beta) x_l(k) + beta [v_aa x_l(k - s) + sum_b v_ab x_b(k - d)]``,
-    with ``V = V(k)`` and the ``x_b`` the freshest values received from the
-    other leaders.
-
-    Parameters
-    ----------
-    weights : numpy.ndarray, shape (P, m)
-        ``weights[p]``: ``v_ab`` of the ``p``-th distinct leader weight matrix
-        for the agent's ``m`` inbox slots (every leader it is ever linked to;
-        zero where not linked in that graph).
-    self_weights : numpy.ndarray, shape (P,)
-        ``v_aa`` of each distinct matrix.
-    graph_at : numpy.ndarray of int, shape (iterations,)
-        Which distinct matrix iteration ``k`` uses.
-    beta : float
-        Step size, in (0, 1].
+    ids : numpy.ndarray of int, shape (F,)
+        The followers' agent ids.
+    weights : sequence of dict
+        ``weights[f]`` maps each ``G_a`` neighbour ``j`` of follower ``ids[f]`` to ``w_ij``.
+    self_weights, self_delays : numpy.ndarray, shape (F,)
+        ``w_ii`` and ``s`` of each follower.
+    leaders : numpy.ndarray of int, shape (F,)
+        Each follower's leader.
     """
 
     def __init__(
         self,
-        *args,
-        weights: np.ndarray,
+        ids: np.ndarray,
+        weights: Sequence[dict[int, float]],
         self_weights: np.ndarray,
-        graph_at: np.ndarray,
-        beta: float,
-        **kwargs,
+        self_delays: np.ndarray,
+        leaders: np.ndarray,
+        gamma: float,
+        inboxes: Inboxes,
     ):
-        super().__init__(*args, **kwargs)
-        self.weights = np.asarray(weights, dtype=float)
-        self.self_weights = np.asarray(self_weights, dtype=float)
-        self.graph_at = np.asarray(graph_at)
-        self.beta = float(beta)
-        if self.weights.shape[1] != self.received.shape[0]:
-            raise ValueError(
-                f"leader {self.ident}: {self.weights.shape[1]} weights per graph for "
-                f"{self.received.shape[0]} inbox slots"
-            )
-
-    def update(self, k: int) -> np.ndarray:
-        p = self.graph_at[k]
-        mix = (
-            self.self_weights[p] * self.state(k - self.self_delay) + self.weights[p] @ self.received
+        self.ids = np.asarray(ids, dtype=int)
+        self.self_weights = np.asarray(self_weights, dtype=float)[:, None]
+        self.self_delays = np.asarray(self_delays, dtype=int)
+        self.gamma = float(gamma)
+        self.inboxes = inboxes
+        entries = [
+            (f, inboxes.slot(int(i), j), w)
+            for f, (i, row) in enumerate(zip(self.ids, weights, strict=True))
+            for j, w in row.items()
+        ]
+        self.mix = _slot_matrix(self.ids.size, entries, inboxes.sender.size)
+        self.leader_slots = np.array(
+            [inboxes.slot(int(i), int(lead)) for i, lead in zip(self.ids, leaders, strict=True)],
+            dtype=int,
         )
-        return (1.0 - self.beta) * self.state(k) + self.beta * mix
+
+    def update(self, k: int, history: np.ndarray) -> np.ndarray:
+        """``x(k+1)`` of every follower, shape ``(F, dim)``."""
+        ring = history.shape[0]
+        own = history[(k - self.self_delays) % ring, self.ids]
+        received = self.inboxes.state
+        mix = self.self_weights * own + self.mix @ received
+        return (1.0 - self.gamma) * mix + self.gamma * received[self.leader_slots]
+
+
+class LeaderRule:
+    """Eq. (2) for every leader, from its inbox, with ``V = V(k)``:
+
+    ``x_l(k+1) = (1 - beta) x_l(k) + beta [v_aa x_l(k - s) + sum_b v_ab x_b(k - d)]``.
+
+    Parameters
+    ----------
+    ids : numpy.ndarray of int, shape (r,)
+        The leaders' agent ids, in cluster order.
+    leader_weights : numpy.ndarray, shape (P, r, r)
+        The distinct ``V`` matrices.
+    graph_at : numpy.ndarray of int, shape (iterations,)
+        Which ``V`` iteration ``k`` uses.
+    self_delay : int
+        ``s`` in iterations.
+    """
+
+    def __init__(
+        self,
+        ids: np.ndarray,
+        leader_weights: np.ndarray,
+        graph_at: np.ndarray,
+        self_delay: int,
+        beta: float,
+        inboxes: Inboxes,
+    ):
+        self.ids = np.asarray(ids, dtype=int)
+        self.graph_at = np.asarray(graph_at, dtype=int)
+        self.self_delay = int(self_delay)
+        self.beta = float(beta)
+        self.inboxes = inboxes
+        r = self.ids.size
+        self.self_weights = np.stack([np.diag(v) for v in leader_weights])[:, :, None]
+        self.mix = [
+            _slot_matrix(
+                r,
+                [
+                    (a, inboxes.slot(int(self.ids[a]), int(self.ids[b])), v[a, b])
+                    for a in range(r)
+                    for b in range(r)
+                    if a != b and v[a, b] != 0
+                ],
+                inboxes.sender.size,
+            )
+            for v in leader_weights
+        ]
+
+    def update(self, k: int, history: np.ndarray) -> np.ndarray:
+        """``x(k+1)`` of every leader, shape ``(r, dim)``."""
+        ring = history.shape[0]
+        p = self.graph_at[k]
+        now = history[k % ring, self.ids]
+        own = history[(k - self.self_delay) % ring, self.ids]
+        mix = self.self_weights[p] * own + self.mix[p] @ self.inboxes.state
+        return (1.0 - self.beta) * now + self.beta * mix

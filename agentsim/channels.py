@@ -16,7 +16,7 @@ initial value, as MODEL.md prescribes (``x(t) = p`` for ``t <= 0``).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import simpy
@@ -29,9 +29,8 @@ __all__ = ["Channel", "Inboxes", "Message"]
 NEVER = -1
 
 
-@dataclass(frozen=True, slots=True)
-class Message:
-    """A state sent by one agent at one iteration.
+class Message(NamedTuple):
+    """A state sent by one agent at one iteration (immutable; a tuple, cheap to create).
 
     Attributes
     ----------
@@ -73,6 +72,10 @@ class Inboxes:
         self._slot = {
             (i, j): int(self.offsets[i]) + n for i, s in enumerate(senders) for n, j in enumerate(s)
         }
+
+    @property
+    def n_agents(self) -> int:
+        return self.offsets.size - 1
 
     def slot(self, receiver: int, sender: int) -> int:
         """Global slot index of the link ``sender -> receiver``."""
@@ -131,25 +134,47 @@ class Channel:
         self.latency = latency
         self.delay = delay
         self.inboxes = inboxes
-        self.routes = {
-            s: np.array([inboxes.slot(r, s) for r in rs], dtype=int) for s, rs in receivers.items()
-        }
+        # Routes as CSR over agent ids: the slots of sender s are
+        # slots[start[s] : start[s] + count[s]]; count is 0 for agents not on this channel.
+        self._count = np.zeros(inboxes.n_agents, dtype=np.int64)
+        self._start = np.zeros(inboxes.n_agents, dtype=np.int64)
+        routes = []
+        for s, rs in receivers.items():
+            self._start[s] = sum(r.size for r in routes)
+            self._count[s] = len(rs)
+            routes.append(np.array([inboxes.slot(r, s) for r in rs], dtype=np.int64))
+        self._slots = np.concatenate(routes) if routes else np.zeros(0, dtype=np.int64)
+        self._fanout = {s: len(rs) for s, rs in receivers.items()}
+        # The usual batch: every sender once, in this order; its fan-out is precomputed.
+        self._order = list(receivers)
+        self._owner = np.repeat(np.arange(len(routes)), [r.size for r in routes])
         self.sent = 0
         self.delivered = 0
         self._due: dict[int, list[Message]] = {}
 
+    def route(self, sender: int) -> np.ndarray:
+        """Inbox slots that a message from ``sender`` is delivered to, in receiver order."""
+        start = self._start[sender]
+        return self._slots[start : start + self._count[sender]]
+
+    def fanout(self, sender: int) -> int:
+        """How many receivers hear ``sender`` on this channel (0 if it is not a sender here)."""
+        return self._fanout.get(sender, 0)
+
     def send(self, message: Message) -> None:
         """Put ``message`` on the channel, for delivery ``delay`` iterations after it was sent."""
-        route = self.routes.get(message.sender)
-        if route is None:
-            raise KeyError(f"channel {self.name!r} has no route from agent {message.sender}")
+        try:
+            self.sent += self._fanout[message.sender]
+        except KeyError:
+            raise KeyError(
+                f"channel {self.name!r} has no route from agent {message.sender}"
+            ) from None
         arrival = message.sent + self.delay
         batch = self._due.get(arrival)
         if batch is None:
             batch = self._due[arrival] = []
             Delivery(self.env, arrival - self.env.now, self._deliver)
         batch.append(message)
-        self.sent += route.size
 
     def in_flight(self) -> int:
         """Point-to-point messages sent but not yet delivered."""
@@ -157,15 +182,25 @@ class Channel:
 
     def _deliver(self, event: Delivery) -> None:
         batch = self._due.pop(int(self.env.now))
-        routes = [self.routes[m.sender] for m in batch]
-        slots = np.concatenate(routes)
-        counts = [r.size for r in routes]
-        sent = np.repeat(np.array([m.sent for m in batch], dtype=np.int64), counts)
-        state = np.repeat(np.stack([m.state for m in batch]), counts, axis=0)
+        senders, sent, states = zip(*batch, strict=True)
+        if list(senders) == self._order:
+            slots, owner = self._slots, self._owner
+        else:
+            # Slot n of the batch's fan-out belongs to message m = owner[n], at
+            # position n - first[m] of that sender's route.
+            index = np.array(senders, dtype=np.int64)
+            counts = self._count[index]
+            owner = np.repeat(np.arange(len(batch)), counts)
+            first = np.cumsum(counts) - counts
+            route = self._start[index][owner] + np.arange(owner.size) - first[owner]
+            slots = self._slots[route]
+        total = slots.size
+        sent = np.array(sent, dtype=np.int64)[owner]
+        state = np.stack(states)[owner]
         inboxes = self.inboxes
         fresher = sent > inboxes.sent[slots]
         if not fresher.all():
             slots, sent, state = slots[fresher], sent[fresher], state[fresher]
         inboxes.sent[slots] = sent
         inboxes.state[slots] = state
-        self.delivered += int(fresher.size)
+        self.delivered += total

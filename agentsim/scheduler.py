@@ -8,11 +8,12 @@ rounding drift) while messages still carry their latency in seconds.
 Each iteration ``k`` runs three phases, in this order (MODEL.md, "Time, latency
 and the discrete iteration model"):
 
-1. **send**: every agent sends its state ``x(k)``;
+1. **send**: every agent process wakes and sends its state ``x(k)``;
 2. **deliver**: every channel delivers the messages that arrive by ``t_k``
    (deliveries are :data:`simpy.events.URGENT` events, so a zero-latency
    message sent in phase 1 is delivered before phase 3);
-3. **update**: every agent computes ``x(k+1)`` from what it has received.
+3. **update**: ``x(k+1)`` is computed for every agent from its own history and
+   what it has received (the engine's update step, see :mod:`agentsim.agents`).
 
 Then the scheduler reports ``x(k+1)`` to its observer and moves to ``k + 1``.
 """
@@ -73,9 +74,9 @@ class Delivery(simpy.events.Event):
 class Scheduler:
     """Drives the send, deliver and update phases of ``iterations`` iterations.
 
-    Agents wait on :attr:`sending` and :attr:`updating`, two events shared by
-    all agents that the scheduler replaces every iteration, so that waking
-    ``N`` agents costs one event, not ``N``.
+    Agents wait on :attr:`sending`, one event shared by all agents that the
+    scheduler replaces every iteration, so that waking ``N`` agents costs one
+    event, not ``N``.
 
     Parameters
     ----------
@@ -85,6 +86,8 @@ class Scheduler:
         Seconds per iteration.
     iterations : int
         Number of updates to run: states ``x(0) .. x(iterations)``.
+    update : callable, optional
+        Called as ``update(k)`` in phase 3 of iteration ``k``, to compute ``x(k+1)``.
     observe : callable, optional
         Called as ``observe(k)`` once ``x(k)`` is known by every agent, for
         ``k = 1 .. iterations``.
@@ -95,14 +98,15 @@ class Scheduler:
         env: simpy.Environment,
         dt: float,
         iterations: int,
+        update: Callable[[int], None] | None = None,
         observe: Callable[[int], None] | None = None,
     ):
         self.env = env
         self.dt = dt
         self.iterations = iterations
+        self.update = update
         self.observe = observe
         self.sending = env.event()
-        self.updating = env.event()
         self.process = env.process(self._drive())
 
     def delay(self, latency: float) -> int:
@@ -120,9 +124,8 @@ class Scheduler:
             phase, self.sending = self.sending, env.event()
             phase.succeed(k)
             yield env.timeout(0)  # after the sends and the urgent deliveries of time k
-            phase, self.updating = self.updating, env.event()
-            phase.succeed(k)
-            yield env.timeout(0)  # after every agent's update
+            if self.update is not None:
+                self.update(k)
             if self.observe is not None:
                 self.observe(k + 1)
             if k + 1 < self.iterations:

@@ -302,4 +302,4 @@ def test_channel_keeps_its_parameters(inboxes):
     env = simpy.Environment()
     ch = Channel(env, "leaders", 2.5, 3, inboxes, {0: [1, 3]})
     assert (ch.name, ch.latency, ch.delay) == ("leaders", 2.5, 3)
-    assert ch.routes[0].tolist() == [inboxes.slot(1, 0), inboxes.slot(3, 0)]
+    assert ch.route(0).tolist() == [inboxes.slot(1, 0), inboxes.slot(3, 0)]

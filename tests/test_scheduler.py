@@ -102,7 +102,13 @@ def run_phases(iterations: int, agents: int = 2, late_delay: int | None = None):
     """Run a scheduler with toy agents that log every phase as (env.now, what, k)."""
     env = simpy.Environment()
     log: list[tuple[float, str, int]] = []
-    sched = Scheduler(env, 1.0, iterations, observe=lambda k: log.append((env.now, "observe", k)))
+    sched = Scheduler(
+        env,
+        1.0,
+        iterations,
+        update=lambda k: log.append((env.now, "update", k)),
+        observe=lambda k: log.append((env.now, "observe", k)),
+    )
 
     def agent(name: int):
         while True:
@@ -113,8 +119,6 @@ def run_phases(iterations: int, agents: int = 2, late_delay: int | None = None):
             )
             if late_delay is not None:
                 Delivery(env, late_delay, lambda _event, k=k: log.append((env.now, "late", k)))
-            yield sched.updating
-            log.append((env.now, f"update {name}", k))
 
     for a in range(agents):
         env.process(agent(a))
@@ -131,8 +135,7 @@ def test_phases_in_order_within_each_iteration():
             (k, "send 1", k),
             (k, "deliver 0", k),
             (k, "deliver 1", k),
-            (k, "update 0", k),
-            (k, "update 1", k),
+            (k, "update", k),
             (k, "observe", k + 1),
         ]
     assert log == expected
@@ -151,22 +154,22 @@ def test_observe_is_called_for_one_to_iterations_after_the_updates():
     assert observed == [(0, 1), (1, 2), (2, 3), (3, 4)]
     for i, (_, what, k) in enumerate(log):
         if what == "observe":
-            assert log[i - 1][1:] == ("update 1", k - 1)
-            assert log[i - 2][1:] == ("update 0", k - 1)
+            assert log[i - 1][1:] == ("update", k - 1)
 
 
 def test_later_delivery_is_processed_before_the_sends_of_its_iteration():
     log = run_phases(3, agents=1, late_delay=1)
     # the late delivery of iteration k's message happens at k + 1 before anything else there
-    assert log[:8] == [
+    assert log[:9] == [
         (0, "send 0", 0),
         (0, "deliver 0", 0),
-        (0, "update 0", 0),
+        (0, "update", 0),
         (0, "observe", 1),
         (1, "late", 0),
         (1, "send 0", 1),
         (1, "deliver 0", 1),
-        (1, "update 0", 1),
+        (1, "update", 1),
+        (1, "observe", 2),
     ]
 
 
@@ -179,7 +182,6 @@ def test_agents_started_before_first_phase_are_all_served():
         while True:
             k = yield sched.sending
             seen.append((name, k))
-            yield sched.updating
 
     for a in range(5):
         env.process(agent(a))

@@ -1,6 +1,9 @@
 """The event engine: one SimPy process per agent, explicit messages over latency channels.
 
-Every follower and leader is an :class:`~agentsim.agents.Agent` process.
+Every follower and leader is an :class:`~agentsim.agents.Agent` process that
+sends its state every iteration; the update phase applies Eq. (1) and (2) to
+every agent's own inbox (:class:`~agentsim.agents.FollowerRule`,
+:class:`~agentsim.agents.LeaderRule`).
 There is one :class:`~agentsim.channels.Channel` per cluster (latency
 ``tau_a``), carrying followers' states to their ``G_a`` neighbours and the
 leader's state to its followers, and one for the leaders (latency ``tau``),
@@ -12,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 import simpy
 
-from agentsim.agents import Follower, Leader
+from agentsim.agents import Agent, FollowerRule, LeaderRule
 from agentsim.channels import Channel, Inboxes
 from agentsim.engines.base import Recorder, Result
 from agentsim.model import Model
@@ -52,13 +55,6 @@ def run(model: Model, sink: Sink | None = None) -> Result:
     recorder = Recorder(model, "des", sink)
     recorder.record(0, model.initial)
 
-    ring = model.max_delay + 1
-    history = np.empty((ring, net.n_agents, model.dim))
-    history[:] = model.initial
-    scheduler = Scheduler(
-        env, model.dt, model.iterations, observe=lambda k: recorder.record(k, history[k % ring])
-    )
-
     senders, cluster_receivers, leader_receivers = _wiring(model)
     inboxes = Inboxes(senders, model.initial)
     cluster_channels = [
@@ -68,47 +64,68 @@ def run(model: Model, sink: Sink | None = None) -> Result:
     leader_channel = Channel(
         env, "leaders", model.leader_latency, model.leader_delay, inboxes, leader_receivers
     )
+    followers, rule = _follower_rule(model, inboxes)
+    leader_rule = LeaderRule(
+        leaders,
+        net.leader_weights,
+        net.schedule.at,
+        model.leader_self_delay,
+        model.beta,
+        inboxes,
+    )
 
+    ring = model.max_delay + 1
+    history = np.empty((ring, net.n_agents, model.dim))
+    history[:] = model.initial
+
+    def update(k: int) -> None:
+        row = history[(k + 1) % ring]
+        new_followers = rule.update(k, history)
+        new_leaders = leader_rule.update(k, history)
+        row[followers] = new_followers
+        row[leaders] = new_leaders
+
+    scheduler = Scheduler(
+        env,
+        model.dt,
+        model.iterations,
+        update=update,
+        observe=lambda k: recorder.record(k, history[k % ring]),
+    )
     for a in range(net.n_clusters):
-        w = net.follower_weights[a]
-        g = net.follower_graphs[a]
-        for local, i in enumerate(net.followers(a).tolist()):
-            neighbours = sorted(g.neighbors(local))
-            Follower(
-                i,
-                scheduler,
-                history[:, i],
-                model.cluster_self_delay[a],
-                inboxes,
-                [cluster_channels[a]],
-                weights=w[local, neighbours],
-                self_weight=w[local, local],
-                gamma=model.gamma,
-            )
-        peers = sorted(net.schedule.union().neighbors(a))
-        out = [
-            c
-            for c, rx in (
-                (cluster_channels[a], cluster_receivers[a]),
-                (leader_channel, leader_receivers),
-            )
-            if rx[int(leaders[a])]
-        ]
-        Leader(
-            int(leaders[a]),
-            scheduler,
-            history[:, leaders[a]],
-            model.leader_self_delay,
-            inboxes,
-            out,
-            weights=net.leader_weights[:, a, peers],
-            self_weights=net.leader_weights[:, a, a],
-            graph_at=net.schedule.at,
-            beta=model.beta,
-        )
+        for i in net.followers(a).tolist():
+            Agent(i, "follower", scheduler, history, [cluster_channels[a]])
+        lead = int(leaders[a])
+        out = [c for c in (cluster_channels[a], leader_channel) if c.fanout(lead)]
+        Agent(lead, "leader", scheduler, history, out)
 
     env.run(until=scheduler.process)
     channels = [*cluster_channels, leader_channel]
     sent = sum(c.sent for c in channels)
     delivered = sum(c.delivered for c in channels)
     return recorder.result({"sent": sent, "delivered": delivered, "in_flight": sent - delivered})
+
+
+def _follower_rule(model: Model, inboxes: Inboxes) -> tuple[np.ndarray, FollowerRule]:
+    """Eq. (1) for every follower of every cluster, over the inbox layout."""
+    net = model.network
+    ids, weights, self_weights, self_delays, leader_of = [], [], [], [], []
+    for a, (g, w) in enumerate(zip(net.follower_graphs, net.follower_weights, strict=True)):
+        agents = net.followers(a).tolist()
+        for local, i in enumerate(agents):
+            ids.append(i)
+            weights.append({agents[j]: w[local, j] for j in g.neighbors(local)})
+            self_weights.append(w[local, local])
+            self_delays.append(model.cluster_self_delay[a])
+            leader_of.append(int(net.leaders[a]))
+    ids = np.array(ids, dtype=int)
+    rule = FollowerRule(
+        ids,
+        weights,
+        np.array(self_weights),
+        np.array(self_delays),
+        np.array(leader_of),
+        model.gamma,
+        inboxes,
+    )
+    return ids, rule
