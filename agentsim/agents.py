@@ -15,7 +15,10 @@ which would cost more than all the messaging.
 Agents keep their own states ``x(k - H + 1) .. x(k)`` in a ring of ``H`` rows:
 row ``k % H`` of an array ``(H, N, dim)`` the engine owns, column ``i`` for
 agent ``i``.  Every row starts as ``x(0)``, which is also the model's value of
-``x(t)`` for ``t <= 0``.
+``x(t)`` for ``t <= 0``.  ``H`` is the longest delay plus one, so a message can
+carry a read-only view of its ring row instead of a copy: no message is in
+flight longer than ``H - 1`` iterations, and delivery (phase 2) copies it into
+the inbox before the update of that iteration (phase 3) overwrites the row.
 """
 
 from __future__ import annotations
@@ -72,9 +75,10 @@ class Agent:
         scheduler, ident, channels = self.scheduler, self.ident, self.channels
         history = self.history
         ring = history.shape[0]
+        new = tuple.__new__  # Message(...) without its keyword-argument wrapper: 2x faster
         while True:
             k = yield scheduler.sending
-            message = Message(ident, k, history[k % ring, ident].copy())
+            message = new(Message, (ident, k, history[k % ring, ident]))
             for channel in channels:
                 channel.send(message)
 
@@ -122,16 +126,12 @@ class FollowerRule:
         self.self_delays = np.asarray(self_delays, dtype=int)
         self.gamma = float(gamma)
         self.inboxes = inboxes
-        entries = [
-            (f, inboxes.slot(int(i), j), w)
-            for f, (i, row) in enumerate(zip(self.ids, weights, strict=True))
-            for j, w in row.items()
-        ]
-        self.mix = _slot_matrix(self.ids.size, entries, inboxes.sender.size)
-        self.leader_slots = np.array(
-            [inboxes.slot(int(i), int(lead)) for i, lead in zip(self.ids, leaders, strict=True)],
-            dtype=int,
-        )
+        counts = [len(row) for row in weights]
+        rows = np.repeat(np.arange(self.ids.size), counts)
+        slots = inboxes.slots(self.ids[rows], [j for row in weights for j in row])
+        values = [w for row in weights for w in row.values()]
+        self.mix = sp.csr_array((values, (rows, slots)), shape=(self.ids.size, inboxes.sender.size))
+        self.leader_slots = inboxes.slots(self.ids, leaders)
 
     def update(self, k: int, history: np.ndarray) -> np.ndarray:
         """``x(k+1)`` of every follower, shape ``(F, dim)``."""

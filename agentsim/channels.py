@@ -39,7 +39,8 @@ class Message(NamedTuple):
     sent : int
         Iteration at which it was sent (simulated time ``sent * dt`` seconds).
     state : numpy.ndarray, shape (dim,)
-        The sender's state ``x(sent)``; a copy the sender no longer touches.
+        The sender's state ``x(sent)``; must not change until the message is
+        delivered (see :mod:`agentsim.agents` for why a view is safe there).
     """
 
     sender: int
@@ -69,20 +70,32 @@ class Inboxes:
         self.sender = np.fromiter((j for s in senders for j in s), dtype=int, count=counts.sum())
         self.state = np.array(initial[self.sender], dtype=float).reshape(-1, initial.shape[1])
         self.sent = np.full(self.sender.size, NEVER, dtype=np.int64)
-        self._slot = {
-            (i, j): int(self.offsets[i]) + n for i, s in enumerate(senders) for n, j in enumerate(s)
-        }
+        # Each link as one sortable key, receiver * N + sender, for vectorised lookups.
+        keys = np.repeat(np.arange(counts.size), counts) * counts.size + self.sender
+        self._by_key = np.argsort(keys, kind="stable")
+        self._keys = keys[self._by_key]
 
     @property
     def n_agents(self) -> int:
         return self.offsets.size - 1
 
+    def slots(self, receivers: Sequence[int], senders: Sequence[int]) -> np.ndarray:
+        """Global slot indices of the links ``senders[n] -> receivers[n]``."""
+        receivers = np.asarray(receivers, dtype=np.int64)
+        senders = np.asarray(senders, dtype=np.int64)
+        keys = receivers * self.n_agents + senders
+        pos = np.minimum(np.searchsorted(self._keys, keys), max(self._keys.size - 1, 0))
+        missing = (
+            np.flatnonzero(self._keys[pos] != keys) if self._keys.size else np.arange(keys.size)
+        )
+        if missing.size:
+            n = missing[0]
+            raise KeyError(f"agent {receivers[n]} does not listen to agent {senders[n]}")
+        return self._by_key[pos]
+
     def slot(self, receiver: int, sender: int) -> int:
         """Global slot index of the link ``sender -> receiver``."""
-        try:
-            return self._slot[receiver, sender]
-        except KeyError:
-            raise KeyError(f"agent {receiver} does not listen to agent {sender}") from None
+        return int(self.slots([receiver], [sender])[0])
 
     def state_of(self, receiver: int) -> np.ndarray:
         """View of ``receiver``'s slots, shape ``(len(senders[receiver]), dim)``."""
@@ -138,17 +151,16 @@ class Channel:
         # slots[start[s] : start[s] + count[s]]; count is 0 for agents not on this channel.
         self._count = np.zeros(inboxes.n_agents, dtype=np.int64)
         self._start = np.zeros(inboxes.n_agents, dtype=np.int64)
-        routes = []
-        for s, rs in receivers.items():
-            self._start[s] = sum(r.size for r in routes)
-            self._count[s] = len(rs)
-            routes.append(np.array([inboxes.slot(r, s) for r in rs], dtype=np.int64))
-        self._slots = np.concatenate(routes) if routes else np.zeros(0, dtype=np.int64)
+        counts = [len(rs) for rs in receivers.values()]
+        self._count[list(receivers)] = counts
+        self._start[list(receivers)] = np.cumsum(counts) - counts
+        self._slots = inboxes.slots(
+            [r for rs in receivers.values() for r in rs], np.repeat(list(receivers), counts)
+        )
         self._fanout = {s: len(rs) for s, rs in receivers.items()}
         # The usual batch: every sender once, in this order; its fan-out is precomputed.
         self._order = list(receivers)
-        self._owner = np.repeat(np.arange(len(routes)), [r.size for r in routes])
-        self.sent = 0
+        self._owner = np.repeat(np.arange(len(counts)), counts)
         self.delivered = 0
         self._due: dict[int, list[Message]] = {}
 
@@ -163,12 +175,8 @@ class Channel:
 
     def send(self, message: Message) -> None:
         """Put ``message`` on the channel, for delivery ``delay`` iterations after it was sent."""
-        try:
-            self.sent += self._fanout[message.sender]
-        except KeyError:
-            raise KeyError(
-                f"channel {self.name!r} has no route from agent {message.sender}"
-            ) from None
+        if message.sender not in self._fanout:
+            raise KeyError(f"channel {self.name!r} has no route from agent {message.sender}")
         arrival = message.sent + self.delay
         batch = self._due.get(arrival)
         if batch is None:
@@ -176,9 +184,15 @@ class Channel:
             Delivery(self.env, arrival - self.env.now, self._deliver)
         batch.append(message)
 
+    @property
+    def sent(self) -> int:
+        """Point-to-point messages sent so far: delivered ones and those in flight."""
+        return self.delivered + self.in_flight()
+
     def in_flight(self) -> int:
         """Point-to-point messages sent but not yet delivered."""
-        return self.sent - self.delivered
+        fanout = self._fanout
+        return sum(fanout[m.sender] for batch in self._due.values() for m in batch)
 
     def _deliver(self, event: Delivery) -> None:
         batch = self._due.pop(int(self.env.now))
@@ -196,7 +210,7 @@ class Channel:
             slots = self._slots[route]
         total = slots.size
         sent = np.array(sent, dtype=np.int64)[owner]
-        state = np.stack(states)[owner]
+        state = np.concatenate(states).reshape(len(batch), -1)[owner]
         inboxes = self.inboxes
         fresher = sent > inboxes.sent[slots]
         if not fresher.all():

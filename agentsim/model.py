@@ -10,6 +10,7 @@ values, so that changing the graph does not change the initial values.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -63,27 +64,27 @@ class Model:
     def dim(self) -> int:
         return int(self.initial.shape[1])
 
-    @property
+    @cached_property
     def cluster_delay(self) -> tuple[int, ...]:
         """``d_a`` of each cluster, in iterations."""
         return tuple(delay_iterations(lat, self.dt) for lat in self.cluster_latency)
 
-    @property
+    @cached_property
     def leader_delay(self) -> int:
         """``d_C``, in iterations."""
         return delay_iterations(self.leader_latency, self.dt)
 
-    @property
+    @cached_property
     def cluster_self_delay(self) -> tuple[int, ...]:
         """``s_a`` of each cluster: ``d_a`` for the delayed reading, 0 for fresh."""
         return self.cluster_delay if self.self_term == "delayed" else (0,) * len(self.cluster_delay)
 
-    @property
+    @cached_property
     def leader_self_delay(self) -> int:
         """``s_C``: ``d_C`` for the delayed reading, 0 for fresh."""
         return self.leader_delay if self.self_term == "delayed" else 0
 
-    @property
+    @cached_property
     def max_delay(self) -> int:
         """The longest delay of any term, in iterations: engines keep this many + 1 states."""
         return max((*self.cluster_delay, self.leader_delay))

@@ -4,10 +4,11 @@ Every follower and leader is an :class:`~agentsim.agents.Agent` process that
 sends its state every iteration; the update phase applies Eq. (1) and (2) to
 every agent's own inbox (:class:`~agentsim.agents.FollowerRule`,
 :class:`~agentsim.agents.LeaderRule`).
-There is one :class:`~agentsim.channels.Channel` per cluster (latency
-``tau_a``), carrying followers' states to their ``G_a`` neighbours and the
-leader's state to its followers, and one for the leaders (latency ``tau``),
-carrying each leader's state to every leader it is ever linked to.
+Intra-cluster links (followers to their ``G_a`` neighbours, a leader to its
+followers) travel on one :class:`~agentsim.channels.Channel` per distinct
+``tau_a``: clusters with the same latency share a medium, so a delivery
+event serves all of them.  Leader links (each leader to every leader it is
+ever linked to) travel on their own channel, with latency ``tau``.
 """
 
 from __future__ import annotations
@@ -57,10 +58,17 @@ def run(model: Model, sink: Sink | None = None) -> Result:
 
     senders, cluster_receivers, leader_receivers = _wiring(model)
     inboxes = Inboxes(senders, model.initial)
-    cluster_channels = [
-        Channel(env, f"cluster {a}", model.cluster_latency[a], model.cluster_delay[a], inboxes, rx)
-        for a, rx in enumerate(cluster_receivers)
-    ]
+    by_latency: dict[float, list[int]] = {}
+    for a, latency in enumerate(model.cluster_latency):
+        by_latency.setdefault(latency, []).append(a)
+    cluster_channels: list[Channel] = [None] * net.n_clusters  # type: ignore[list-item]
+    for latency, clusters in by_latency.items():
+        receivers = {s: rx for a in clusters for s, rx in cluster_receivers[a].items()}
+        delay = model.cluster_delay[clusters[0]]
+        name = f"clusters at {latency:g} s"
+        channel = Channel(env, name, latency, delay, inboxes, receivers)
+        for a in clusters:
+            cluster_channels[a] = channel
     leader_channel = Channel(
         env, "leaders", model.leader_latency, model.leader_delay, inboxes, leader_receivers
     )
@@ -100,7 +108,7 @@ def run(model: Model, sink: Sink | None = None) -> Result:
         Agent(lead, "leader", scheduler, history, out)
 
     env.run(until=scheduler.process)
-    channels = [*cluster_channels, leader_channel]
+    channels = [*{id(c): c for c in cluster_channels}.values(), leader_channel]
     sent = sum(c.sent for c in channels)
     delivered = sum(c.delivered for c in channels)
     return recorder.result({"sent": sent, "delivered": delivered, "in_flight": sent - delivered})
