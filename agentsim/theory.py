@@ -1,0 +1,605 @@
+"""What the paper's Section III promises for a model: rates, Lemma 2's step-size range, bounds.
+
+Pure functions of a :class:`~agentsim.model.Model`'s weights, step sizes,
+delays and initial values (and, for the comparisons, of a trajectory): nothing
+here simulates or writes.  Iterations ``k`` are counted in updates, delays in
+iterations (``tau = d_C``, ``tau_a = d_a``), never in seconds.
+
+The norm
+--------
+For an ``(n, dim)`` matrix ``X``, ``||X||`` is the spectral norm (largest
+singular value); for ``dim = 1`` it is the Euclidean norm of the column, which
+is also its Frobenius norm.  Every step of the proofs (triangle inequality,
+``||W Y|| <= sigma_2(W) ||Y||`` for ``Y`` with columns orthogonal to ``1``,
+``||Y|| <= ||X||`` for ``Y = (I - 11^T/n) X``) holds for the spectral and the
+Frobenius norm alike, and the spectral reading gives the smaller right-hand
+side (``||X(0)||_2 <= ||X(0)||_F``).  Its left-hand side still bounds every
+row, so the per-agent series that :func:`measured` returns are bounded by::
+
+    max_i ||x_i - xbar|| <= ||X - 1 xbar^T||_2 <= rate^k ||X(0)||_2  (<= rate^k ||X(0)||_F)
+    max_{a,b} ||x_a - x_b|| <= 2 max_a ||x_a - xbar||                (the ``leaders`` measure)
+
+What is proved, and where
+-------------------------
+- Lemma 1 (cluster ``a``; needs Assumption 1 there and ``d_a = 0``): the proof gives
+  ``||X_a(k) - 1 xbar_a(k)^T|| <= ((1 - gamma) sigma_a)^k ||X_a(0)||``, the
+  leader's pull ``gamma 1 x_l^T`` cancelling exactly.  The paper *states* the
+  exponent ``k + 1``, which is false already at ``k = 0`` (see
+  :func:`lemma1_curve`); the curves here use the proved exponent ``k``, the one
+  Theorem 1 uses.  ``sigma_a`` must be the second largest *singular* value: the
+  "second largest eigenvalue" Section III names is not the rate when a negative
+  eigenvalue is larger in magnitude (Metropolis weights on K_{3,3}: 1/4 against
+  -1/2).  The self term does not matter: with ``d_a = 0`` both readings are Eq. (1).
+- Lemma 2 (needs Assumptions 2-3, ``eta < 1`` and the leaders' update to be
+  Eq. (3): ``self_term = "delayed"``, or ``tau = 0`` where both readings agree):
+  ``||X_l(k) - 1 xbar_l(k)^T|| <= 2 eta^k ||X_l(0)||``.  The factor 2 is slack:
+  ``u(k+1) <= (1 - beta) u(k) + beta delta_C u(k - tau)`` with ``1 - beta <= eta``
+  gives ``u(k) <= eta^k u(0)`` by induction.  The leaders never hear followers,
+  so ``tau_a`` is irrelevant.  The proof takes one ``V(k)`` per iteration and
+  Assumption 3 (connected at every ``k``), so switching and random leader graphs
+  are covered, with ``delta_C`` the largest ``sigma_2(V)`` over the graphs used.
+- Lemma 3 (cluster ``a``; needs Assumption 1 there, Assumption 2 and ``d_a = 0``):
+  ``||xbar_a(k) - x_l(k)|| <= (1 - gamma)^k ||xbar_a(0) - x_l(0)|| + 2 P beta / gamma``.
+  It uses only Eq. (1) and ``||x_l(k+1) - x_l(k)|| <= 2 P beta`` (Eq. (9)),
+  true for both self-term readings and any ``tau``.
+- Theorem 1 (cluster ``a``): the sum of the three, bounding
+  ``||x_i(k) - xbar_l(k)||`` for every agent of the cluster (its leader too,
+  which only needs the Lemma 2 term).
+- Two corollaries by the triangle inequality bound the other measures:
+  ``intra`` by Lemma 1 + Lemma 3, ``global`` by twice Theorem 1.
+
+``sigma_a`` of a cluster with at most one follower is 0: ``X_a - 1 xbar_a^T``
+is then identically zero, so any rate bounds it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+
+from agentsim.metrics import diameter
+from agentsim.model import Model
+from agentsim.weights import weight_problems
+
+__all__ = [
+    "SEPARATION",
+    "SINGULAR_TOLERANCE",
+    "Theory",
+    "analyse",
+    "beta_max",
+    "bound_curves",
+    "compare",
+    "condition_text",
+    "describe",
+    "eta",
+    "lemma1_curve",
+    "lemma2_warning",
+    "matrix_norm",
+    "measured",
+    "second_singular_value",
+    "spread",
+    "statements",
+    "summary",
+]
+
+#: Singular values at most this are 0: ``V = J/r`` has ``sigma_2 = 0`` exactly, but
+#: rounding gives ~1e-16, and ``1 - delta^(1/tau)`` would turn that into ``beta_max ~ 0.97``.
+SINGULAR_TOLERANCE = 1e-12
+#: ``gamma >> beta`` in the sense of Remark 1 is read as ``gamma / beta >=`` this (an order of
+#: magnitude); the paper gives no number.  Theorem 1 leaves ``beta / gamma`` of the initial spread.
+SEPARATION = 10.0
+#: A measured value exceeds its bound when above ``bound + SLACK * max(1, P)`` (rounding).
+SLACK = 1e-9
+
+NA = "not applicable: "
+
+
+def second_singular_value(m: np.ndarray) -> float:
+    """Second largest singular value of a square matrix; 0 for size <= 1 or below the tolerance.
+
+    >>> from agentsim.weights import metropolis_weights
+    >>> round(second_singular_value(metropolis_weights(nx.path_graph(3))), 12)
+    0.666666666667
+    >>> second_singular_value(np.full((3, 3), 1 / 3)), second_singular_value(np.ones((1, 1)))
+    (0.0, 0.0)
+    """
+    m = np.asarray(m, dtype=float)
+    if m.shape[0] <= 1:
+        return 0.0
+    s = float(np.linalg.svd(m, compute_uv=False)[1])
+    return 0.0 if s <= SINGULAR_TOLERANCE else s
+
+
+def matrix_norm(m: np.ndarray) -> float:
+    """Spectral norm of an ``(n, dim)`` matrix (0 for ``n = 0``): the ``||X||`` of the bounds."""
+    m = np.asarray(m, dtype=float)
+    return 0.0 if m.size == 0 else float(np.linalg.norm(m, 2))
+
+
+def spread(m: np.ndarray) -> float:
+    """``||X - 1 xbar^T||``, the quantity Lemmas 1 and 2 bound (0 for no rows)."""
+    m = np.asarray(m, dtype=float)
+    return 0.0 if m.shape[0] == 0 else matrix_norm(m - m.mean(axis=0))
+
+
+def beta_max(delta: float, tau: int) -> float:
+    """Lemma 2's largest step, ``1 - exp(-ln(1/delta_C) / tau)``, with its limits.
+
+    ``delta_C = 0`` gives 1 (``exp(-inf) = 0``), ``tau = 0`` gives 1 for
+    ``delta_C < 1`` (``eta = 1 - beta (1 - delta_C) < 1`` for every beta), and
+    ``delta_C >= 1`` gives 0: no step works.
+
+    >>> round(beta_max(2 / 3, 10), 6), beta_max(0.0, 10), beta_max(0.5, 0), beta_max(1.0, 3)
+    (0.039735, 1.0, 1.0, 0.0)
+    """
+    if delta <= 0.0:
+        return 1.0
+    if delta >= 1.0:
+        return 0.0
+    if tau == 0:
+        return 1.0
+    return -math.expm1(math.log(delta) / tau)
+
+
+def eta(beta: float, delta: float, tau: int) -> float | None:
+    """``eta = 1 - beta + delta_C beta / (1 - beta)^tau``: Lemma 2's rate.
+
+    None when undefined: ``beta = 1`` with ``tau > 0`` divides by ``0^tau``.
+    ``tau = 0`` reads ``(1 - beta)^0 = 1``, so ``eta = 1 - beta (1 - delta_C)``
+    (``= delta_C`` at ``beta = 1``, where ``Y(k+1) = V Y(k)``).  ``inf`` when
+    the value exceeds the float range.
+
+    >>> eta(0.1, 0.0, 10), eta(1.0, 0.5, 0), eta(1.0, 0.5, 2) is None
+    (0.9, 0.5, True)
+    """
+    if tau == 0:
+        return 1.0 - beta + delta * beta
+    if beta >= 1.0:
+        return None
+    if delta <= 0.0:
+        return 1.0 - beta
+    log_term = math.log(delta) + math.log(beta) - tau * math.log1p(-beta)
+    return math.inf if log_term > 700.0 else 1.0 - beta + math.exp(log_term)
+
+
+def lemma1_curve(
+    gamma: float, sigma: float, norm0: float, iterations: int, stated: bool = False
+) -> np.ndarray:
+    """Lemma 1's right-hand side for ``k = 0..iterations``: ``((1 - gamma) sigma)^k ||X_a(0)||``.
+
+    ``stated=True`` gives the exponent ``k + 1`` the paper's statement has; it is
+    not a bound (at ``k = 0`` it claims ``||Y(0)|| <= (1 - gamma) sigma ||X(0)||``,
+    false whenever the followers' initial values average to 0).
+    """
+    k = np.arange(iterations + 1) + (1 if stated else 0)
+    return ((1.0 - gamma) * sigma) ** k * norm0
+
+
+@dataclass(frozen=True)
+class Theory:
+    """Section III's quantities for one model.
+
+    Attributes
+    ----------
+    iterations, gamma, beta : as in the model.
+    tau : int
+        Leader delay ``d_C``, iterations.
+    followers : tuple of int
+        ``n_a`` per cluster.
+    sigma : tuple of float
+        ``sigma_2(W_a)`` per cluster (0 when ``n_a <= 1``).
+    delta_c : float
+        Largest ``sigma_2(V)`` over the leader graphs the run uses.
+    graphs_used : int
+        How many distinct leader graphs the run uses.
+    beta_max : float
+        Lemma 2's bound on beta for ``tau``; see :func:`beta_max`.
+    eta : float or None
+        See :func:`eta`; None when undefined.
+    lemma2_condition : bool
+        ``eta < 1``: for ``tau > 0`` the same as ``beta < beta_max``; for
+        ``tau = 0`` also true at ``beta = 1`` (``eta = delta_C``).
+    p_max : float
+        ``P = max_i ||p_i||``.
+    residual : float
+        Theorem 1's floor ``2 P beta / gamma``.
+    leaders_norm0 : float
+        ``||X_l(0)||``.
+    followers_norm0 : tuple of float
+        ``||X_a(0)||`` per cluster (0 without followers).
+    lag0 : tuple of float
+        ``||xbar_a(0) - x_l(0)||`` per cluster (0 without followers).
+    lemma1, lemma3, theorem1 : tuple of (str or None)
+        Per cluster: None when the result applies, else why not.
+    lemma2 : str or None
+        None when Lemma 2 applies, else why not.
+    """
+
+    iterations: int
+    gamma: float
+    beta: float
+    tau: int
+    followers: tuple[int, ...]
+    sigma: tuple[float, ...]
+    delta_c: float
+    graphs_used: int
+    beta_max: float
+    eta: float | None
+    lemma2_condition: bool
+    p_max: float
+    residual: float
+    leaders_norm0: float
+    followers_norm0: tuple[float, ...]
+    lag0: tuple[float, ...]
+    lemma1: tuple[str | None, ...]
+    lemma2: str | None
+    lemma3: tuple[str | None, ...]
+    theorem1: tuple[str | None, ...]
+
+    @property
+    def gamma_over_beta(self) -> float:
+        """Remark 1's time-scale separation."""
+        return self.gamma / self.beta
+
+    @property
+    def separated(self) -> bool:
+        """``gamma >> beta``, read as ``gamma / beta >= SEPARATION``."""
+        return self.gamma_over_beta >= SEPARATION
+
+    @property
+    def condition(self) -> str:
+        """Lemma 2's condition for this model, in words."""
+        return condition_text(self.beta, self.tau, self.eta, self.beta_max, self.lemma2_condition)
+
+
+def condition_text(beta: float, tau: int, rate: float | None, bmax: float, holds: bool) -> str:
+    """Whether ``beta`` satisfies Lemma 2's condition, in words (``rate`` is eta)."""
+    if rate is None:
+        return (
+            f"beta = {beta:g} with tau = {tau} iterations leaves eta undefined "
+            f"(it divides by (1 - beta)^tau = 0); Lemma 2 needs beta < {bmax:.4g}"
+        )
+    verb = "satisfies" if holds else "violates"
+    if tau == 0:
+        need = "eta = 1 - beta (1 - delta_C) < 1 (tau = 0: any beta in (0, 1] if delta_C < 1)"
+    else:
+        need = f"beta < {bmax:.4g} = 1 - exp(-ln(1/delta_C)/tau), tau = {tau}"
+    return f"beta = {beta:g} {verb} Lemma 2's condition {need}"
+
+
+def _cluster_problem(model: Model, a: int) -> str | None:
+    """Why Lemmas 1 and 3 do not apply to cluster ``a`` (None when they do)."""
+    net = model.network
+    g, w = net.follower_graphs[a], net.follower_weights[a]
+    if net.sizes[a] == 1:
+        return f"cluster {a} has no followers"
+    if g.number_of_nodes() >= 2 and not nx.is_connected(g):
+        return f"cluster {a}: follower graph not connected (Assumption 1)"
+    problems = weight_problems(w)
+    if problems:
+        return f"cluster {a}: W_a {problems[0]} (Assumption 1)"
+    if model.cluster_delay[a] > 0:
+        return (
+            f"cluster {a} has tau_a = {model.cluster_latency[a]:g} s = {model.cluster_delay[a]} "
+            "iterations; the paper analyses Eq. (1) with tau_a = 0 only"
+        )
+    return None
+
+
+def _leader_problem(model: Model, used: np.ndarray) -> str | None:
+    """Why Assumptions 2-3 fail for the leader graphs used (None when they hold)."""
+    sched = model.network.schedule
+    for p in used:
+        if not nx.is_connected(sched.graphs[p]):
+            return f"leader graph {sched.labels[p]} not connected (Assumption 3)"
+        problems = weight_problems(model.network.leader_weights[p])
+        if problems:
+            return f"leader graph {sched.labels[p]}: V {problems[0]} (Assumption 2)"
+    return None
+
+
+def analyse(model: Model) -> Theory:
+    """Compute Section III's quantities for ``model`` and which results apply to it."""
+    net = model.network
+    used = np.unique(net.schedule.at)
+    delta = max((second_singular_value(net.leader_weights[p]) for p in used), default=0.0)
+    tau = model.leader_delay
+    rate = eta(model.beta, delta, tau)
+    holds = rate is not None and rate < 1.0
+    bmax = beta_max(delta, tau)
+    x0 = model.initial
+    p_max = float(np.sqrt((x0**2).sum(axis=1)).max())
+    norms, lags = [], []
+    for a in range(net.n_clusters):
+        xf = x0[net.followers(a)]
+        norms.append(matrix_norm(xf))
+        lag = xf.mean(axis=0) - x0[net.leaders[a]] if len(xf) else np.zeros(model.dim)
+        lags.append(float(np.linalg.norm(lag)))
+
+    leader_problem = _leader_problem(model, used)
+    lemma2 = leader_problem
+    if lemma2 is None and model.leader_self_delay != model.leader_delay:
+        lemma2 = (
+            f"self_term = 'fresh' with tau = {tau} iterations; Lemma 2 analyses Eq. (3), "
+            "whose self term is x_l(k - tau)"
+        )
+    if lemma2 is None and not holds:
+        lemma2 = f"{condition_text(model.beta, tau, rate, bmax, holds)}, delta_C = {delta:.4g}"
+    lemma1 = tuple(_cluster_problem(model, a) for a in range(net.n_clusters))
+    lemma3 = tuple(
+        p or (f"cluster {a}: {leader_problem}" if leader_problem else None)
+        for a, p in enumerate(lemma1)
+    )
+    followers = tuple(s - 1 for s in net.sizes)
+    return Theory(
+        iterations=model.iterations,
+        gamma=model.gamma,
+        beta=model.beta,
+        tau=tau,
+        followers=followers,
+        sigma=tuple(second_singular_value(w) for w in net.follower_weights),
+        delta_c=delta,
+        graphs_used=len(used),
+        beta_max=bmax,
+        eta=rate,
+        lemma2_condition=holds,
+        p_max=p_max,
+        residual=2.0 * p_max * model.beta / model.gamma,
+        leaders_norm0=matrix_norm(x0[net.leaders]),
+        followers_norm0=tuple(norms),
+        lag0=tuple(lags),
+        lemma1=lemma1,
+        lemma2=lemma2,
+        lemma3=lemma3,
+        theorem1=tuple(
+            lemma2 if n == 0 else (lemma2 or lemma1[a] or lemma3[a])
+            for a, n in enumerate(followers)
+        ),
+    )
+
+
+def _first(reasons) -> str | None:
+    bad = list(dict.fromkeys(r for r in reasons if r is not None))
+    if not bad:
+        return None
+    return bad[0] + (f" (and {len(bad) - 1} more)" if len(bad) > 1 else "")
+
+
+def statements(r: int) -> dict[str, str]:
+    """For ``r`` clusters: every bound's key and what it bounds, in :func:`bound_curves` order."""
+    out = {
+        "leaders": "2 x Lemma 2: the leaders measure max_{a,b} ||x_la - x_lb||",
+        "leader_spread": "Lemma 2: max_a ||x_la - xbar_l||",
+    }
+    for a in range(r):
+        out[f"followers_{a}"] = f"Lemma 1: max_(i follower of {a}) ||x_i - xbar_{a}||"
+        out[f"follower_lag_{a}"] = f"Lemma 3: ||xbar_{a} - x_l{a}||"
+        out[f"to_leader_average_{a}"] = f"Theorem 1: max_(i in cluster {a}) ||x_i - xbar_l||"
+    out["to_leader_average"] = "Theorem 1: max_i ||x_i - xbar_l||"
+    out["intra"] = "Lemma 1 + Lemma 3: the intra measure max_i ||x_i - x_(leader of i)||"
+    out["global"] = "2 x Theorem 1: the global measure max_(i,j) ||x_i - x_j||"
+    return out
+
+
+def _reasons(th: Theory) -> dict[str, str | None]:
+    out = {"leaders": th.lemma2, "leader_spread": th.lemma2}
+    for a in range(len(th.followers)):
+        out[f"followers_{a}"] = th.lemma1[a]
+        out[f"follower_lag_{a}"] = th.lemma3[a]
+        out[f"to_leader_average_{a}"] = th.theorem1[a]
+    out["to_leader_average"] = _first(th.theorem1)
+    out["intra"] = _first(th.lemma1[a] or th.lemma3[a] for a, n in enumerate(th.followers) if n > 0)
+    out["global"] = out["to_leader_average"]
+    return out
+
+
+def bound_curves(model: Model | Theory) -> dict[str, np.ndarray | str]:
+    """Every bound for ``k = 0..iterations``, keyed by the series it bounds (see :func:`measured`).
+
+    A value is an array of shape ``(iterations + 1,)``, or the string
+    ``"not applicable: <reason>"`` when the paper proves nothing for the
+    setting.  The keys and what each bounds are :func:`statements`.
+    """
+    th = model if isinstance(model, Theory) else analyse(model)
+    k = np.arange(th.iterations + 1)
+    lemma2 = 2.0 * th.eta**k * th.leaders_norm0 if th.lemma2 is None else None
+    curves: dict[str, np.ndarray | None] = {"leaders": None, "leader_spread": lemma2}
+    if lemma2 is not None:
+        curves["leaders"] = 2.0 * lemma2
+    theorem, intra = [], []
+    for a, n in enumerate(th.followers):
+        l1 = lemma1_curve(th.gamma, th.sigma[a], th.followers_norm0[a], th.iterations)
+        l3 = (1.0 - th.gamma) ** k * th.lag0[a] + th.residual
+        thm = None if lemma2 is None else (lemma2 + l1 + l3 if n else lemma2)
+        curves[f"followers_{a}"] = l1
+        curves[f"follower_lag_{a}"] = l3
+        curves[f"to_leader_average_{a}"] = thm
+        theorem.append(thm)
+        if n:
+            intra.append(l1 + l3)
+    whole = None if any(t is None for t in theorem) else np.max(theorem, axis=0)
+    curves["to_leader_average"] = whole
+    curves["intra"] = np.max(intra, axis=0) if intra else np.zeros(k.size)
+    curves["global"] = None if whole is None else 2.0 * whole
+    reasons = _reasons(th)
+    return {
+        key: NA + reasons[key] if reasons[key] is not None else curve
+        for key, curve in curves.items()
+    }
+
+
+def _rows(v: np.ndarray) -> np.ndarray:
+    return np.sqrt((v**2).sum(axis=-1))
+
+
+def _diameters(points: np.ndarray) -> np.ndarray:
+    if points.shape[2] == 1:
+        return points.max(axis=1)[:, 0] - points.min(axis=1)[:, 0]
+    return np.array([diameter(p) for p in points])
+
+
+def measured(
+    x: np.ndarray, model: Model, known: dict[str, np.ndarray] | None = None
+) -> dict[str, np.ndarray]:
+    """The series each bound of :func:`bound_curves` bounds, from a trajectory.
+
+    Parameters
+    ----------
+    x : numpy.ndarray, shape (iterations + 1, N, dim)
+        States, as in :attr:`~agentsim.engines.base.Result.x`.
+    model : Model
+    known : dict, optional
+        Series already computed (``Result.measures.values``), reused for
+        ``intra``, ``leaders`` and ``global`` instead of recomputing them.
+    """
+    known = known or {}
+    net = model.network
+    x = np.asarray(x, dtype=float)
+    xl = x[:, net.leaders]
+    lbar = xl.mean(axis=1, keepdims=True)
+    out = {
+        "leaders": known["leaders"] if "leaders" in known else _diameters(xl),
+        "leader_spread": _rows(xl - lbar).max(axis=1),
+    }
+    to_avg = _rows(x - lbar)
+    zeros = np.zeros(x.shape[0])
+    for a in range(net.n_clusters):
+        xf = x[:, net.followers(a)]
+        if xf.shape[1]:
+            fbar = xf.mean(axis=1, keepdims=True)
+            out[f"followers_{a}"] = _rows(xf - fbar).max(axis=1)
+            out[f"follower_lag_{a}"] = _rows(fbar[:, 0] - x[:, net.leaders[a]])
+        else:
+            out[f"followers_{a}"] = out[f"follower_lag_{a}"] = zeros
+        out[f"to_leader_average_{a}"] = to_avg[:, net.cluster == a].max(axis=1)
+    out["to_leader_average"] = to_avg.max(axis=1)
+    leader_of = net.leaders[net.cluster]
+    out["intra"] = known["intra"] if "intra" in known else _rows(x - x[:, leader_of]).max(axis=1)
+    out["global"] = known["global"] if "global" in known else _diameters(x)
+    return {key: np.asarray(v, dtype=float) for key, v in out.items()}
+
+
+def _num(v: float | None) -> float | None:
+    return None if v is None or not math.isfinite(v) else float(v)
+
+
+def compare(
+    x: np.ndarray, model: Model, known: dict[str, np.ndarray] | None = None
+) -> dict[str, dict]:
+    """Whether the trajectory stays under each bound; JSON-ready (no NaN or inf).
+
+    Per key: ``applicable``, ``reason`` (None when applicable), ``held``
+    (measured ``<= bound + SLACK max(1, P)`` at every iteration; None when not
+    applicable), ``first_exceeded_iteration``, ``max_excess`` (largest
+    ``measured - bound``), and the bound and measured values at the last iteration.
+    """
+    th = analyse(model)
+    series = measured(x, model, known)
+    slack = SLACK * max(1.0, th.p_max)
+    out = {}
+    for key, curve in bound_curves(th).items():
+        m = series[key]
+        row = {"bounds": statements(len(th.followers))[key], "measured_final": _num(m[-1])}
+        if isinstance(curve, str):
+            row |= {"applicable": False, "reason": curve.removeprefix(NA), "held": None}
+            row |= {"first_exceeded_iteration": None, "max_excess": None, "bound_final": None}
+        else:
+            over = np.flatnonzero(~(m <= curve + slack))
+            row |= {
+                "applicable": True,
+                "reason": None,
+                "held": bool(over.size == 0),
+                "first_exceeded_iteration": int(over[0]) if over.size else None,
+                "max_excess": _num(float(np.max(m - curve))),
+                "bound_final": _num(curve[-1]),
+            }
+        out[key] = row
+    return out
+
+
+def summary(
+    model: Model, x: np.ndarray | None = None, known: dict[str, np.ndarray] | None = None
+) -> dict:
+    """The numbers of :func:`analyse` as JSON-ready data, with :func:`compare` when ``x`` is given.
+
+    Undefined values are ``null`` with a reason (``eta_reason``), never NaN or inf.
+    """
+    th = analyse(model)
+    rate = _num(th.eta)
+    if th.eta is None:
+        why = "beta = 1 with tau > 0: eta divides by (1 - beta)^tau = 0"
+    elif rate is None:
+        why = "eta exceeds the float range"
+    else:
+        why = None
+    data = {
+        "norm": "spectral norm of the (n, dim) matrix (Euclidean for dim = 1)",
+        "tau_iterations": th.tau,
+        "sigma": list(th.sigma),
+        "delta_c": th.delta_c,
+        "leader_graphs_used": th.graphs_used,
+        "beta": th.beta,
+        "gamma": th.gamma,
+        "beta_max": th.beta_max,
+        "eta": rate,
+        "eta_reason": why,
+        "lemma2_condition": th.lemma2_condition,
+        "lemma2_condition_text": th.condition,
+        "gamma_over_beta": th.gamma_over_beta,
+        "gamma_much_greater_than_beta": th.separated,
+        "separation_threshold": SEPARATION,
+        "P": th.p_max,
+        "theorem1_residual": th.residual,
+        "applicability": {
+            "lemma1": list(th.lemma1),
+            "lemma2": th.lemma2,
+            "lemma3": list(th.lemma3),
+            "theorem1": list(th.theorem1),
+        },
+    }
+    if x is not None:
+        data["bounds"] = compare(x, model, known)
+    return data
+
+
+def _which(reasons: tuple[str | None, ...]) -> str:
+    ok = [str(a) for a, r in enumerate(reasons) if r is None]
+    text = f"applies to clusters {', '.join(ok)}" if ok else "applies to no cluster"
+    bad = _first(reasons)
+    return text if bad is None else f"{text}; {NA}{bad}"
+
+
+def describe(th: Theory) -> list[str]:
+    """What the theory says for a model, one line per quantity (printed by ``agentsim check``)."""
+    sig = ", ".join(f"{s:.4g}" for s in th.sigma)
+    rate = "undefined" if th.eta is None else f"{th.eta:.6g}"
+    sep = "holds" if th.separated else "does not hold"
+    return [
+        f"sigma_a    {sig}: second largest singular value of each W_a (followers' mixing)",
+        f"delta_C    {th.delta_c:.4g}: largest second singular value of V(k) over the "
+        f"{th.graphs_used} leader graph(s) used (Eq. (5))",
+        f"beta_max   {th.beta_max:.4g}: Lemma 2 needs 0 < beta < beta_max for tau = {th.tau} "
+        "iterations",
+        f"Lemma 2    {th.condition}",
+        f"eta        {rate}: leaders' rate, ||X_l(k) - 1 xbar_l(k)^T|| <= 2 eta^k ||X_l(0)||",
+        f"Remark 1   gamma/beta = {th.gamma_over_beta:.4g}: gamma >> beta {sep} (read as >= "
+        f"{SEPARATION:g}); Theorem 1 leaves 2 P beta/gamma = {th.residual:.4g}, "
+        f"P = {th.p_max:.4g}",
+        f"bound L1   {_which(th.lemma1)}",
+        f"bound L2   {'applies' if th.lemma2 is None else NA + th.lemma2}",
+        f"bound L3   {_which(th.lemma3)}",
+        f"bound T1   {_which(th.theorem1)}",
+    ]
+
+
+def lemma2_warning(th: Theory) -> str | None:
+    """One line for ``agentsim run`` when Lemma 2's condition fails, else None."""
+    if th.lemma2_condition:
+        return None
+    return (
+        f"{th.condition} (delta_C = {th.delta_c:.4g}): Lemma 2 and Theorem 1 "
+        "promise nothing for this run"
+    )
