@@ -1,5 +1,8 @@
 """The ``agentsim`` command line: ``run`` a scenario, ``check`` one without simulating.
 
+``sweep``, ``compare`` and ``test`` (many runs of a scenario) live in
+:mod:`agentsim.cli_batch`.
+
 Any error the user caused (a bad scenario, an impossible network, an
 unwritable output directory) is printed as one line on stderr and exits with
 status 2, without a traceback.
@@ -8,6 +11,7 @@ status 2, without a traceback.
 from __future__ import annotations
 
 import argparse
+import gc
 import sys
 import time
 import warnings
@@ -15,18 +19,19 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from agentsim import __version__
+from agentsim import __version__, cli_batch, theory
 from agentsim.engines import ENGINES, Result, simulate
 from agentsim.errors import AgentsimError, AssumptionWarning
 from agentsim.metrics import MEASURES
 from agentsim.model import Model, build_model
 from agentsim.output import write_outputs
 from agentsim.scenario import Scenario, load_scenario
-from agentsim.sinks import Sink
+from agentsim.sinks import Sink, Sinks
 
 __all__ = ["main"]
 
 USER_ERROR = 2
+RERUN_URL = "rerun+http://127.0.0.1:9876/proxy"  # rerun_output.DEFAULT_URL, without importing rerun
 
 
 class Progress(Sink):
@@ -89,7 +94,7 @@ def describe(scenario: Scenario, model: Model) -> list[str]:
         lines += [f"violation  {v}" for v in model.violations]
     else:
         lines.append("assumptions 1-3 hold")
-    return lines
+    return lines + theory.describe(theory.analyse(model))
 
 
 def report(result: Result) -> list[str]:
@@ -153,6 +158,23 @@ def _parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="write trajectory.npz, network.npz and summary.json into DIR",
     )
+    run.add_argument(
+        "--rrd",
+        metavar="FILE",
+        help="save a Rerun recording of the run to FILE (open it with: rerun FILE)",
+    )
+    run.add_argument(
+        "--spawn",
+        action="store_true",
+        help="open a Rerun viewer and stream the run to it as it runs",
+    )
+    run.add_argument(
+        "--connect",
+        nargs="?",
+        const=RERUN_URL,
+        metavar="URL",
+        help=f"stream the run to a Rerun viewer that is already running (default {RERUN_URL})",
+    )
     check = sub.add_parser(
         "check",
         help="validate a scenario and show what it would simulate",
@@ -160,15 +182,42 @@ def _parser() -> argparse.ArgumentParser:
         "simulate, without simulating.",
     )
     scenario_args(check)
+    cli_batch.add_parsers(sub, scenario_args)
     return parser
+
+
+def _simulate(args: argparse.Namespace, scenario: Scenario, model: Model) -> Result:
+    """Simulate, streaming to Rerun when ``--rrd``/``--spawn``/``--connect`` ask for it.
+
+    Only then is rerun imported.  The ``des`` engine streams every iteration
+    as it completes; ``matrix`` is done in moments and sends its finished
+    trajectory in one go.  What exists before the run (modules, the model)
+    lives through it: ``gc.freeze`` keeps it out of the collector's passes over
+    the many short-lived objects of a ``des`` run.
+    """
+    if not (args.rrd or args.spawn or args.connect):
+        gc.freeze()
+        return simulate(model, args.engine, Progress())
+    from agentsim import rerun_output
+
+    gc.freeze()
+    where = {"rrd": args.rrd, "spawn": args.spawn, "connect": args.connect}
+    with rerun_output.recording_session("agentsim", **where) as recording:
+        sink = rerun_output.RerunSink(recording, scenario=scenario, live=args.engine == "des")
+        return simulate(model, args.engine, Sinks([Progress(), sink]))
 
 
 def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.overrides)
     model = build_model(scenario)
-    result = simulate(model, args.engine, Progress())
+    warning = theory.lemma2_warning(theory.analyse(model))
+    if warning:
+        print(f"agentsim: warning: {warning}", file=sys.stderr)
+    result = _simulate(args, scenario, model)
     for line in report(result):
         print(line)
+    if args.rrd:
+        print(f"recorded   {args.rrd} (open it with: rerun {args.rrd})")
     if args.out:
         written = write_outputs(args.out, result, scenario, __version__)
         print(f"wrote      {', '.join(str(p) for p in written)}")
@@ -186,7 +235,7 @@ def _check(args: argparse.Namespace) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``agentsim`` console script; returns the exit status."""
     args = _parser().parse_args(argv)
-    commands = {"run": _run, "check": _check}
+    commands = {"run": _run, "check": _check, **cli_batch.COMMANDS}
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", AssumptionWarning)
         try:

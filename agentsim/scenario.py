@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from agentsim.errors import MISSING, ScenarioError
+from agentsim.metrics import MEASURES
 from agentsim.topology import STATIC_LEADER_GRAPHS
 from agentsim.validate import (
     Context,
@@ -27,15 +28,19 @@ from agentsim.validate import (
     kind_of,
     unknown_key,
 )
+from agentsim.vary import parse_vary
+from agentsim.verdict import OSCILLATIONS, STATES
 from agentsim.weights import RULES
 
 __all__ = [
     "AlgorithmSpec",
     "ClustersSpec",
+    "ExpectSpec",
     "InitialSpec",
     "LeadersSpec",
     "MetricsSpec",
     "Scenario",
+    "SweepSpec",
     "TimeSpec",
     "apply_overrides",
     "load_scenario",
@@ -73,7 +78,15 @@ SECTIONS = {
     ),
     "leaders": ("graph", "edges", "graphs", "period", "p", "max_tries", "weights", "latency"),
     "metrics": ("tolerance",),
+    "sweep": ("vary", "replicates", "measure"),
+    "expect": (
+        *("consensus", "verdict", "oscillates", "oscillation"),
+        *(f"{m}_{what}" for m in MEASURES for what in ("time_min", "time_max", "final_max")),
+        *("sweep_consensus", "slope_min", "slope_max", "r2_min"),
+    ),
 }
+#: ``[expect]`` keys that are checked on a sweep, so need a ``[sweep]`` table.
+SWEEP_EXPECT = ("sweep_consensus", "slope_min", "slope_max", "r2_min")
 TOP_KEYS = ("name", "description", "seed", "allow_assumption_violations")
 _GRAPH_KINDS = {"clusters": CLUSTER_GRAPHS, "leaders": LEADER_GRAPHS}
 
@@ -176,6 +189,35 @@ class MetricsSpec:
     tolerance: float = 1e-3
 
 
+@dataclass(frozen=True, slots=True)
+class SweepSpec:
+    """The sweep a scenario file holds (run by ``agentsim sweep`` without ``--vary``).
+
+    ``vary``: ``"KEY=SPEC"`` strings, as for ``--vary``; ``replicates`` >= 1 seeds per
+    point; ``measure``: whose time to tolerance the ``[expect]`` fit keys check.
+    """
+
+    vary: tuple[str, ...]
+    replicates: int = 1
+    measure: str = "intra"
+
+
+@dataclass(frozen=True, slots=True)
+class ExpectSpec:
+    """What a run of the scenario must show (``agentsim test``), as ``(key, value)`` pairs.
+
+    Keys (see :mod:`agentsim.expect`): ``consensus``, ``oscillates`` (bool);
+    ``verdict``, ``oscillation`` (:mod:`agentsim.verdict` names); ``<measure>_time_min``,
+    ``<measure>_time_max`` (seconds) and ``<measure>_final_max``; with a ``[sweep]``:
+    ``sweep_consensus``, ``slope_min``, ``slope_max``, ``r2_min``.
+    """
+
+    checks: tuple[tuple[str, Any], ...] = ()
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.checks)
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Scenario:
     """A validated scenario.  ``source`` (file path) does not take part in ``==``."""
@@ -190,6 +232,8 @@ class Scenario:
     clusters: ClustersSpec
     leaders: LeadersSpec = field(default_factory=LeadersSpec)
     metrics: MetricsSpec = field(default_factory=MetricsSpec)
+    sweep: SweepSpec | None = None
+    expect: ExpectSpec = field(default_factory=ExpectSpec)
     source: str = field(default="<scenario>", compare=False)
 
     @property
@@ -215,6 +259,11 @@ class Scenario:
             value = getattr(ld, key)
             leaders[key] = value if key not in ("edges", "graphs") else _lists(value)
         leaders.update(weights=ld.weights, latency=ld.latency)
+        extra: dict[str, Any] = {}
+        if self.sweep is not None:
+            extra["sweep"] = {**_plain(self.sweep), "vary": list(self.sweep.vary)}
+        if self.expect.checks:
+            extra["expect"] = self.expect.as_dict()
         return {
             "name": self.name,
             "description": self.description,
@@ -226,6 +275,7 @@ class Scenario:
             "clusters": clusters,
             "leaders": leaders,
             "metrics": _plain(self.metrics),
+            **extra,
         }
 
 
@@ -360,6 +410,55 @@ def _initial(ctx: Context, t: Table, n_agents: int) -> InitialSpec:
     return InitialSpec(dim=dim, values=rows)
 
 
+def _sweep(ctx: Context, t: Table, present: bool) -> SweepSpec | None:
+    if not present:
+        return None
+    value = t.raw("vary", MISSING, 'a list of "KEY=SPEC" strings, e.g. ["leaders.latency=0:20:2"]')
+    if not is_seq(value) or not value or not all(isinstance(v, str) for v in value):
+        ctx.fail("sweep.vary", value, 'must be a non-empty list of "KEY=SPEC" strings')
+    for i, text in enumerate(value):
+        try:
+            vary = parse_vary(text, ctx.source)
+            _split_override(f"{vary.key}={vary.texts[0]}", ctx.source)
+        except ScenarioError as exc:
+            ctx.fail(f"sweep.vary[{i}]", text, f"{exc.key}: {exc.problem}")
+    return SweepSpec(
+        vary=tuple(value),
+        replicates=t.integer("replicates", 1, lambda n: n >= 1, ">= 1"),
+        measure=t.choice("measure", "intra", MEASURES),
+    )
+
+
+def _expect(ctx: Context, t: Table, sweep: bool) -> ExpectSpec:
+    checks: list[tuple[str, Any]] = []
+    for key, value in t.data.items():
+        dotted = t.key(key)
+        if key in SWEEP_EXPECT and not sweep:
+            ctx.fail(dotted, value, "checks a sweep: it needs a [sweep] table")
+        if key in ("consensus", "oscillates", "sweep_consensus"):
+            if not isinstance(value, bool):
+                ctx.fail(dotted, value, "must be true or false")
+        elif key == "verdict":
+            value = ctx.choice(dotted, value, STATES)
+        elif key == "oscillation":
+            value = ctx.choice(dotted, value, OSCILLATIONS)
+        elif key in ("slope_min", "slope_max"):
+            value = ctx.number(dotted, value)
+        elif key == "r2_min":
+            value = ctx.number(dotted, value, lambda x: 0 <= x <= 1, "in [0, 1]")
+        else:
+            unit = " (seconds)" if "_time_" in key else ""
+            value = ctx.number(dotted, value, lambda x: x >= 0, f">= 0{unit}")
+        checks.append((key, value))
+    given = dict(checks)
+    lows = [k for k in given if k.endswith("_min")]
+    for low in lows:
+        high = low[: -len("_min")] + "_max"
+        if high in given and given[low] > given[high]:
+            ctx.fail(t.key(low), given[low], f"must not exceed {t.key(high)} = {given[high]}")
+    return ExpectSpec(tuple(checks))
+
+
 def _split_override(text: str, source: str) -> tuple[str, Any]:
     key, sep, raw = text.partition("=")
     key, raw = key.strip(), raw.strip()
@@ -482,6 +581,8 @@ def parse_scenario(
         clusters=clusters,
         leaders=_leaders(ctx, tables["leaders"], clusters.count),
         metrics=MetricsSpec(m.number("tolerance", 1e-3, lambda x: x > 0, "> 0")),
+        sweep=(sweep := _sweep(ctx, tables["sweep"], "sweep" in data)),
+        expect=_expect(ctx, tables["expect"], sweep is not None),
         source=source,
     )
 

@@ -18,10 +18,12 @@ from agentsim.scenario import (
     LEADER_GRAPHS,
     AlgorithmSpec,
     ClustersSpec,
+    ExpectSpec,
     InitialSpec,
     LeadersSpec,
     MetricsSpec,
     Scenario,
+    SweepSpec,
     TimeSpec,
     apply_overrides,
     load_scenario,
@@ -816,3 +818,141 @@ def test_to_dict_round_trip(data):
         assert len(s.initial.values) == s.n_agents
         assert all(len(v) == s.initial.dim for v in s.initial.values)
     assert math.isfinite(s.time.dt)
+
+
+# --- [expect] and [sweep] ----------------------------------------------------------------
+
+SWEEP = {"sweep": {"vary": ["leaders.latency=0:20:2"]}}
+
+
+def test_expect_table_parsed_in_file_order_and_round_trips():
+    expect = {
+        "consensus": True,
+        "oscillates": False,
+        "verdict": "consensus",
+        "oscillation": "damped",
+        "intra_time_max": 15,
+        "global_time_min": 30,
+        "leaders_final_max": 1e-6,
+    }
+    s = parse_scenario({**BASE, "expect": expect})
+    assert s.expect == ExpectSpec(tuple(expect.items()))
+    assert list(s.expect.as_dict()) == list(expect)
+    assert type(s.expect.as_dict()["intra_time_max"]) is float
+    d = s.to_dict()
+    assert d["expect"] == expect and "sweep" not in d
+    assert parse_scenario(d) == s
+
+
+def test_no_expect_or_sweep_by_default_and_not_in_to_dict():
+    s = parse_scenario(BASE)
+    assert s.expect == ExpectSpec() and s.sweep is None
+    assert "expect" not in s.to_dict() and "sweep" not in s.to_dict()
+
+
+def test_sweep_table_defaults_and_round_trip():
+    s = parse_scenario({**BASE, **SWEEP})
+    assert s.sweep == SweepSpec(vary=("leaders.latency=0:20:2",), replicates=1, measure="intra")
+    full = {"vary": ["clusters.latency=0,2,15", "algorithm.beta=0.1"], "replicates": 3}
+    s2 = parse_scenario({**BASE, "sweep": {**full, "measure": "global"}})
+    assert s2.sweep.replicates == 3 and s2.sweep.measure == "global"
+    assert s2.to_dict()["sweep"] == {**full, "measure": "global"}
+    assert parse_scenario(s2.to_dict()) == s2
+
+
+def test_expect_unknown_key_did_you_mean():
+    fails(
+        with_({"expect.intra_time_mx": 3}),
+        f"{SRC}: expect.intra_time_mx = 3",
+        "unknown key in [expect]",
+        "did you mean 'intra_time_max'?",
+    )
+    fails(with_({"expect.consensos": True}), "did you mean 'consensus'?")
+    fails(
+        with_({"sweep.replicate": 3, **{f"sweep.{k}": v for k, v in SWEEP["sweep"].items()}}),
+        "unknown key in [sweep]",
+        "did you mean 'replicates'?",
+    )
+    fails(with_({"expct": {}}), f"{SRC}: expct", "did you mean 'expect'?")
+
+
+EXPECT_CASES = [
+    ({"expect.consensus": 1}, "expect.consensus", 1, "true or false"),
+    ({"expect.oscillates": "no"}, "expect.oscillates", "no", "true or false"),
+    (
+        {"expect.verdict": "agreed"},
+        "expect.verdict",
+        "agreed",
+        "'consensus', 'converging', 'no consensus'",
+    ),
+    ({"expect.oscillation": "damp"}, "expect.oscillation", "damp", "did you mean 'damped'?"),
+    ({"expect.intra_time_max": -1}, "expect.intra_time_max", -1, ">= 0 (seconds)"),
+    ({"expect.global_time_min": "30"}, "expect.global_time_min", "30", "finite number"),
+    ({"expect.leaders_final_max": NAN}, "expect.leaders_final_max", NAN, "finite"),
+    (
+        {"expect.intra_time_min": 9, "expect.intra_time_max": 8},
+        "expect.intra_time_min",
+        9.0,
+        "must not exceed expect.intra_time_max = 8",
+    ),
+    ({"expect.sweep_consensus": True}, "expect.sweep_consensus", True, "needs a [sweep] table"),
+    ({"expect.slope_min": 1.0}, "expect.slope_min", 1.0, "needs a [sweep] table"),
+    ({"sweep.vary": []}, "sweep.vary", [], "non-empty list"),
+    ({"sweep.vary": "leaders.latency=1,2"}, "sweep.vary", "leaders.latency=1,2", "non-empty list"),
+    ({"sweep.vary": ["leaders.latency"]}, "sweep.vary[0]", "leaders.latency", "KEY=SPEC"),
+    (
+        {"sweep.vary": ["leaders.latncy=1,2"]},
+        "sweep.vary[0]",
+        "leaders.latncy=1,2",
+        "did you mean 'latency'?",
+    ),
+    (
+        {"sweep.vary": ["leaders.latency=0:5:0"]},
+        "sweep.vary[0]",
+        "leaders.latency=0:5:0",
+        "non-zero",
+    ),
+    ({"sweep.vary": ["a=1"], "sweep.replicates": 0}, "sweep.vary[0]", "a=1", "unknown key"),
+    (
+        {**{"sweep.vary": ["seed=1,2"]}, "sweep.replicates": 0},
+        "sweep.replicates",
+        0,
+        "integer >= 1",
+    ),
+    (
+        {**{"sweep.vary": ["seed=1,2"]}, "sweep.measure": "all"},
+        "sweep.measure",
+        "all",
+        "'intra', 'leaders', 'global'",
+    ),
+]
+
+
+@pytest.mark.parametrize(("updates", "key", "value", "allowed"), EXPECT_CASES)
+def test_invalid_expect_and_sweep(updates, key, value, allowed):
+    error = fails(with_(updates), allowed)
+    assert (error.source, error.key) == (SRC, key)
+    assert error.value == value or (value != value and error.value != error.value)
+
+
+def test_sweep_expectations_with_a_sweep_table():
+    s = parse_scenario(
+        with_(
+            {
+                "expect.slope_min": 0,
+                "expect.r2_min": 0.9,
+                **{f"sweep.{k}": v for k, v in SWEEP["sweep"].items()},
+            }
+        )
+    )
+    assert s.expect.as_dict() == {"slope_min": 0.0, "r2_min": 0.9}
+    fails(
+        with_({"expect.r2_min": 1.5, "sweep.vary": ["seed=1"]}), "expect.r2_min = 1.5", "in [0, 1]"
+    )
+
+
+def test_expect_keys_can_be_overridden():
+    s = parse_scenario(BASE, overrides=["expect.consensus=false"])
+    assert s.expect.as_dict() == {"consensus": False}
+    with pytest.raises(ScenarioError, match="did you mean 'consensus'"):
+        parse_scenario(BASE, overrides=["expect.consensu=false"])

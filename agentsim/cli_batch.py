@@ -1,0 +1,203 @@
+"""The command line's many-run subcommands: ``sweep``, ``compare`` and ``test``.
+
+:mod:`agentsim.cli` registers them with :func:`add_parsers` and dispatches to
+:data:`COMMANDS`.  Errors a user can cause raise
+:class:`~agentsim.errors.AgentsimError`, which the CLI prints as one line
+(exit status 2); ``test`` exits 1 when an expectation fails.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import warnings
+from collections.abc import Callable
+from concurrent.futures import Executor, ProcessPoolExecutor
+from contextlib import AbstractContextManager, nullcontext
+from pathlib import Path
+
+from agentsim import __version__
+from agentsim.compare import compare_lines, record_variants
+from agentsim.engines import ENGINES
+from agentsim.errors import AgentsimError, AssumptionWarning
+from agentsim.expect import check_scenario
+from agentsim.scenario import load_scenario
+from agentsim.sweep import Plan, SerialExecutor, SweepResult, execute, plan
+from agentsim.sweep_output import table_lines, write_sweep
+
+__all__ = ["COMMANDS", "ProgressBar", "add_parsers", "executor_for"]
+
+FAILED = 1
+
+
+class UsageError(AgentsimError):
+    """A command-line option has a value it cannot take."""
+
+
+class ProgressBar:
+    """``[#####.....] 3/12 runs`` on stderr, redrawn per finished run, only on a terminal."""
+
+    def __init__(self, stream=None, width: int = 30):
+        self.stream = stream or sys.stderr
+        self.width = width
+        self.enabled = self.stream.isatty()
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled:
+            return
+        filled = self.width * done // max(total, 1)
+        bar = "#" * filled + "." * (self.width - filled)
+        end = "\r" + " " * (self.width + 30) + "\r" if done == total else ""
+        self.stream.write(f"\r[{bar}] {done}/{total} runs{end}")
+        self.stream.flush()
+
+
+def executor_for(jobs: int, runs: int) -> AbstractContextManager[Executor]:
+    """A :class:`SerialExecutor` for one job (or one run), else a local process pool."""
+    workers = min(jobs, runs)
+    if workers <= 1:
+        return nullcontext(SerialExecutor())
+    return ProcessPoolExecutor(max_workers=workers)
+
+
+def _positive(name: str, value: int | None) -> None:
+    if value is not None and value < 1:
+        raise UsageError(f"{name} must be >= 1, not {value}")
+
+
+def _plan(args: argparse.Namespace, replicates: int | None) -> Plan:
+    _positive("--jobs", args.jobs)
+    _positive("--replicates", replicates)
+    scenario = load_scenario(args.scenario, args.overrides)
+    return plan(scenario, args.vary, replicates, args.engine)
+
+
+def _execute(sweep: Plan, jobs: int | None) -> SweepResult:
+    with executor_for(jobs or os.cpu_count() or 1, len(sweep.runs)) as executor:
+        result = execute(sweep, executor, ProgressBar())
+    for note in result.warnings:
+        warnings.warn(note, AssumptionWarning, stacklevel=1)
+    return result
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    sweep = _plan(args, args.replicates)
+    result = _execute(sweep, args.jobs)
+    for line in table_lines(result):
+        print(line)
+    if args.out:
+        written = write_sweep(args.out, result, __version__)
+        print(f"wrote      {', '.join(str(p) for p in written)}")
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    sweep = _plan(args, 1)
+    # A recording runs the variants here, one after another; else they run in parallel.
+    result = record_variants(sweep, args.rrd) if args.rrd else _execute(sweep, args.jobs)
+    for line in compare_lines(result):
+        print(line)
+    if args.rrd:
+        print(f"recorded   {args.rrd} (open it with: rerun {args.rrd})")
+    return 0
+
+
+def _test(args: argparse.Namespace) -> int:
+    paths = [Path(p) for p in args.scenarios] or sorted(Path("scenarios").glob("*.toml"))
+    if not paths:
+        raise UsageError("no scenarios given, and no scenarios/*.toml here")
+    reports = []
+    for path in paths:
+        report = check_scenario(load_scenario(path), args.engine)
+        reports.append(report)
+        for line in report.lines(args.verbose):
+            print(line)
+    failed = sum(not r.ok for r in reports)
+    empty = sum(not r.checks for r in reports)
+    passed = len(reports) - failed - empty
+    print(f"{len(reports)} scenarios: {passed} passed, {failed} failed, {empty} without [expect]")
+    return FAILED if failed else 0
+
+
+def _engine(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--engine",
+        choices=sorted(ENGINES),
+        default="des",
+        help="des: SimPy agents and messages (default); matrix: vectorised recursion, "
+        "the same numbers to 1e-12 and much faster",
+    )
+
+
+def _many(p: argparse.ArgumentParser, spec: str) -> None:
+    p.add_argument(
+        "--vary",
+        action="append",
+        default=[],
+        metavar=f"KEY={spec}",
+        help="a scenario key and its values: a list 0,2,15 or a range START:STOP[:STEP] "
+        "(STOP included), e.g. leaders.latency=0:20:2; several --vary give their product",
+    )
+    p.add_argument(
+        "--jobs",
+        type=int,
+        metavar="N",
+        help="runs at once, on local processes (default: all cores)",
+    )
+    _engine(p)
+
+
+def add_parsers(sub, scenario_args: Callable[[argparse.ArgumentParser], None]) -> None:
+    """Add ``sweep``, ``compare`` and ``test`` to the CLI's subparsers ``sub``."""
+    sweep = sub.add_parser(
+        "sweep",
+        help="run a scenario over the product of varied keys and print a table",
+        description="Run a scenario for every combination of the --vary values (or its "
+        "[sweep] table), REPLICATES seeds each, in parallel; print one row per run (times to "
+        "tolerance, final disagreement, verdict) and, for one numeric key, the least-squares "
+        "line of time to tolerance against it.",
+    )
+    scenario_args(sweep)
+    _many(sweep, "SPEC")
+    sweep.add_argument(
+        "--replicates",
+        type=int,
+        metavar="N",
+        help="seeds per point: the scenario's seed, then seeds derived from it "
+        "(default: [sweep].replicates, else 1)",
+    )
+    sweep.add_argument("--out", metavar="DIR", help="write sweep.csv and sweep.json into DIR")
+    compare = sub.add_parser(
+        "compare",
+        help="run variants of a scenario and compare intra- and inter-cluster agreement",
+        description="Run one variant per --vary value and show, side by side, when the "
+        "clusters, the leaders and the whole network agreed, and their ratios.",
+    )
+    scenario_args(compare)
+    _many(compare, "LIST")
+    compare.add_argument(
+        "--rrd",
+        metavar="FILE",
+        help="also save one Rerun recording of every variant, each under variants/<label>, "
+        "opening on one plot per measure with all variants (runs one after another)",
+    )
+    test = sub.add_parser(
+        "test",
+        help="check the [expect] tables of scenarios",
+        description="Run each scenario and check its [expect] table; exit 1 if any "
+        "expectation fails.",
+    )
+    test.add_argument(
+        "scenarios",
+        nargs="*",
+        metavar="SCENARIO",
+        help="scenario files (default: scenarios/*.toml in the current directory)",
+    )
+    _engine(test)
+    test.add_argument(
+        "-v", "--verbose", action="store_true", help="show every check, not only failures"
+    )
+
+
+COMMANDS = {"sweep": _sweep, "compare": _compare, "test": _test}

@@ -1,0 +1,346 @@
+"""Sweeps: many runs of one scenario, over the product of varied keys and replicate seeds.
+
+A sweep is planned in the calling process (:func:`plan`: every run's scenario is
+parsed there, so a bad ``--vary`` fails before anything runs) and executed by
+any :class:`concurrent.futures.Executor` (:func:`execute`): local processes, the
+:class:`SerialExecutor` here, or a distributed executor, without change.  What
+is submitted is the module-level :func:`run_one` with plain data (the scenario
+as a dict, its overrides, the engine) and what comes back is plain data, so
+every executor can pickle both.
+
+Results are sorted by run index, and nothing in them depends on the executor,
+the number of workers or the order in which runs finish: the same sweep gives
+byte-identical CSV and JSON files (:func:`write_sweep`), which therefore hold
+no wall-clock times.
+
+Replicate seeds.  Replicate 0 runs with the scenario's own ``seed`` (so a sweep
+point is exactly ``agentsim run --set KEY=VALUE``); replicate ``r >= 1`` with
+a seed derived from it, the 32-bit state of ``SeedSequence(seed).spawn(r)[r - 1]``:
+independent streams, the same whatever the number of replicates.  All
+points of a sweep share the replicates' seeds, so two points differ only by
+the varied keys (common random numbers), not by their random draws.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable, Sequence
+from concurrent.futures import Executor, Future, as_completed
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from agentsim.engines import ENGINES, simulate
+from agentsim.engines.base import Result
+from agentsim.errors import MISSING, AgentsimError, AssumptionWarning, ScenarioError
+from agentsim.metrics import MEASURES
+from agentsim.model import build_model
+from agentsim.scenario import Scenario, parse_scenario
+from agentsim.vary import Vary, parse_vary, product
+from agentsim.verdict import judge
+
+__all__ = [
+    "Fit",
+    "Plan",
+    "RunSpec",
+    "SerialExecutor",
+    "SweepError",
+    "SweepResult",
+    "execute",
+    "fit_line",
+    "make_row",
+    "outcome",
+    "plan",
+    "ratio",
+    "replicate_seeds",
+    "run_one",
+]
+
+
+class SweepError(AgentsimError):
+    """A run of a sweep failed (its network could not be built, for example)."""
+
+
+class SerialExecutor(Executor):
+    """Runs each submitted call at once, in the calling process (``--jobs 1``)."""
+
+    def submit(self, fn, /, *args, **kwargs) -> Future:
+        future: Future = Future()
+        try:
+            future.set_result(fn(*args, **kwargs))
+        except BaseException as exc:
+            future.set_exception(exc)
+        return future
+
+
+def replicate_seeds(seed: int, replicates: int) -> list[int]:
+    """Seeds of ``replicates`` replicates of a scenario with ``seed``.
+
+    >>> s = replicate_seeds(1, 3)
+    >>> s[0], len(set(s)), s[:2] == replicate_seeds(1, 2)
+    (1, 3, True)
+    """
+    children = np.random.SeedSequence(seed).spawn(max(0, replicates - 1))
+    return [seed] + [int(c.generate_state(1)[0]) for c in children]
+
+
+@dataclass(frozen=True, slots=True)
+class RunSpec:
+    """One run: its index, varied values, replicate, seed and ``--set`` overrides."""
+
+    index: int
+    values: tuple[Any, ...]
+    replicate: int
+    seed: int
+    overrides: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Every run of a sweep, validated.  ``data`` is the base scenario's ``to_dict()``."""
+
+    scenario: Scenario
+    varies: tuple[Vary, ...]
+    replicates: int
+    engine: str
+    runs: tuple[RunSpec, ...]
+    data: dict = field(repr=False)
+
+    @property
+    def keys(self) -> tuple[str, ...]:
+        return tuple(v.key for v in self.varies)
+
+
+def plan(
+    scenario: Scenario,
+    vary: Sequence[str | Vary] = (),
+    replicates: int | None = None,
+    engine: str = "des",
+    overrides: Sequence[str] = (),
+) -> Plan:
+    """Plan the sweep of ``scenario`` over ``vary`` (``"KEY=SPEC"`` strings).
+
+    Without ``vary``, the scenario's ``[sweep]`` table says what to vary, and its
+    ``replicates`` is the default.  ``overrides`` (``--set``) apply to every run.
+
+    Raises
+    ------
+    ScenarioError
+        A ``--vary`` that is not ``KEY=SPEC``, an unknown key, a value that is not
+        valid for its key, or nothing to vary.
+    """
+    spec = scenario.sweep
+    if not vary:
+        if spec is None:
+            raise ScenarioError(
+                scenario.source, "sweep", MISSING, "nothing to vary: give --vary KEY=SPEC"
+            )
+        vary = [parse_vary(text, scenario.source) for text in spec.vary]
+    varies = tuple(v if isinstance(v, Vary) else parse_vary(v) for v in vary)
+    n = replicates if replicates is not None else (spec.replicates if spec else 1)
+    if n < 1:
+        raise ScenarioError("--replicates", "", n, "must be >= 1")
+    if engine not in ENGINES:
+        raise ValueError(f"unknown engine {engine!r}; valid: {', '.join(ENGINES)}")
+    keys = [v.key for v in varies]
+    if "seed" in keys and n > 1:
+        raise ScenarioError("--vary", "seed", MISSING, "vary the seed or give replicates, not both")
+    data = scenario.to_dict()
+    seeds = replicate_seeds(scenario.seed, n)
+    runs = []
+    for values, sets in product(varies):
+        for r, seed in enumerate(seeds):
+            if "seed" in keys:  # the varied seed is the run's seed
+                seed, fixed = values[keys.index("seed")], ()
+            else:
+                fixed = (f"seed={seed}",)
+            run = RunSpec(len(runs), values, r, seed, (*overrides, *sets, *fixed))
+            try:
+                parse_scenario(data, scenario.source, run.overrides)
+            except ScenarioError as exc:
+                source = "--vary" if exc.source == "--set" else exc.source
+                raise ScenarioError(source, exc.key, exc.value, exc.problem) from None
+            runs.append(run)
+    return Plan(scenario, varies, n, engine, tuple(runs), data)
+
+
+def outcome(result: Result) -> dict[str, Any]:
+    """A run's measured behaviour, as plain data: times, finals and verdicts per measure.
+
+    Times are iterations and seconds (None: not reached); ``consensus``,
+    ``verdict`` and ``oscillation`` are those of the ``global`` measure, the whole
+    network's disagreement (:mod:`agentsim.verdict`).
+    """
+    model = result.model
+    measures = {}
+    for name in MEASURES:
+        v = judge(result.measures.values[name], model.tolerance)
+        measures[name] = {
+            "time_iterations": v.time,
+            "time_seconds": None if v.time is None else v.time * model.dt,
+            "final": v.final,
+            "verdict": v.state,
+            "oscillation": v.oscillation,
+            "peaks": v.peaks,
+        }
+    whole = measures["global"]
+    return {
+        "dt_seconds": model.dt,
+        "iterations": model.iterations,
+        "tolerance": model.tolerance,
+        "measures": measures,
+        "consensus": whole["verdict"] == "consensus",
+        "verdict": whole["verdict"],
+        "oscillation": whole["oscillation"],
+    }
+
+
+def run_one(data: dict, source: str, overrides: Sequence[str], engine: str) -> dict[str, Any]:
+    """Parse, build and simulate one run; return its :func:`outcome`, or its error.
+
+    Module-level, plain data in and out, so any executor can ship it.  Returns
+    ``{"outcome": ..., "warnings": [...]}`` or ``{"error": message}``: exceptions
+    are not raised across the executor, where they might not unpickle.
+    """
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", AssumptionWarning)
+        try:
+            scenario = parse_scenario(data, source, overrides)
+            result = simulate(build_model(scenario), engine)
+        except AgentsimError as exc:
+            return {"error": str(exc)}
+    notes = [str(w.message) for w in caught if issubclass(w.category, AssumptionWarning)]
+    return {"outcome": outcome(result), "warnings": notes}
+
+
+@dataclass(frozen=True, slots=True)
+class Fit:
+    """Least-squares line ``time = slope * x + intercept`` over the runs that reached tolerance.
+
+    ``r2`` is None when the times do not vary (then the line is flat, ``slope``
+    exactly 0, and there is nothing for it to explain); ``slope`` and ``intercept``
+    are None when fewer than two distinct ``x`` reached tolerance.  ``skipped``
+    runs did not reach it and are left out.
+    """
+
+    slope: float | None
+    intercept: float | None
+    r2: float | None
+    n: int
+    skipped: int
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "slope": self.slope,
+            "intercept": self.intercept,
+            "r2": self.r2,
+            "runs": self.n,
+            "skipped": self.skipped,
+        }
+
+
+def fit_line(x: Sequence[float], y: Sequence[float | None]) -> Fit:
+    """Fit ``y`` against ``x`` by least squares, skipping the ``y`` that are None.
+
+    >>> f = fit_line([0, 1, 2, 3], [1.0, 3.0, 5.0, None])
+    >>> round(f.slope, 12), round(f.intercept, 12), f.r2, f.n, f.skipped
+    (2.0, 1.0, 1.0, 3, 1)
+    """
+    pairs = [(float(a), float(b)) for a, b in zip(x, y, strict=True) if b is not None]
+    skipped = len(x) - len(pairs)
+    if len({a for a, _ in pairs}) < 2:
+        return Fit(None, None, None, len(pairs), skipped)
+    xs, ys = np.array(pairs).T
+    if np.all(ys == ys[0]):
+        # Constant times: the line is flat, exactly; R^2 has nothing to explain.
+        return Fit(0.0, float(ys[0]), None, len(pairs), skipped)
+    slope, intercept = np.polyfit(xs, ys, 1)
+    total = float(np.sum((ys - ys.mean()) ** 2))
+    residual = float(np.sum((ys - (slope * xs + intercept)) ** 2))
+    return Fit(float(slope), float(intercept), 1.0 - residual / total, len(pairs), skipped)
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """A finished sweep: the plan and one row per run, in run order."""
+
+    plan: Plan
+    rows: tuple[dict[str, Any], ...]
+    warnings: tuple[str, ...] = ()
+
+    def fits(self) -> dict[str, Fit] | None:
+        """Per measure, the line of time to tolerance (iterations) against the varied key.
+
+        Only for a sweep of one numeric key; None otherwise.
+        """
+        if len(self.plan.varies) != 1 or not self.plan.varies[0].numeric:
+            return None
+        x = [row["values"][self.plan.keys[0]] for row in self.rows]
+        return {
+            name: fit_line(x, [row["measures"][name]["time_iterations"] for row in self.rows])
+            for name in MEASURES
+        }
+
+
+def make_row(run: RunSpec, keys: Sequence[str], measured: dict[str, Any]) -> dict[str, Any]:
+    """A table row: the run's index, varied values, replicate and seed, then its outcome."""
+    return {
+        "run": run.index,
+        "values": dict(zip(keys, run.values, strict=True)),
+        "replicate": run.replicate,
+        "seed": run.seed,
+        **measured,
+    }
+
+
+def execute(
+    sweep: Plan,
+    executor: Executor,
+    progress: Callable[[int, int], None] | None = None,
+) -> SweepResult:
+    """Run every run of ``sweep`` on ``executor``; ``progress(done, total)`` after each.
+
+    Raises
+    ------
+    SweepError
+        When a run fails; it names the run and its varied values.
+    """
+    futures = {
+        executor.submit(
+            run_one, sweep.data, sweep.scenario.source, run.overrides, sweep.engine
+        ): run
+        for run in sweep.runs
+    }
+    total = len(futures)
+    done: dict[int, dict[str, Any]] = {}
+    notes: dict[str, None] = {}
+    try:
+        for future in as_completed(futures):
+            run = futures[future]
+            answer = future.result()
+            if "error" in answer:
+                parts = [f"{k}={v}" for k, v in zip(sweep.keys, run.values, strict=True)]
+                label = ", ".join([*parts, f"seed={run.seed}"])
+                raise SweepError(f"run {run.index} ({label}) failed: {answer['error']}")
+            notes.update(dict.fromkeys(answer["warnings"]))
+            done[run.index] = make_row(run, sweep.keys, answer["outcome"])
+            if progress is not None:
+                progress(len(done), total)
+    finally:
+        for future in futures:
+            future.cancel()
+    rows = tuple(done[i] for i in sorted(done))
+    return SweepResult(sweep, rows, tuple(notes))
+
+
+def ratio(a: float | None, b: float | None) -> float | None:
+    """``a / b`` for two times, None when either is missing or ``b`` is 0.
+
+    >>> ratio(30, 60), ratio(None, 60), ratio(0, 0)
+    (0.5, None, None)
+    """
+    if a is None or b is None or b == 0 or math.isnan(b):
+        return None
+    return a / b

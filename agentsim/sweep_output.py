@@ -1,0 +1,178 @@
+"""A sweep's results as a printed table, ``sweep.csv`` and ``sweep.json``.
+
+One row per run: the varied values, the replicate and its seed, each
+measure's time to tolerance (iterations and seconds; empty when not reached)
+and final value, and the network's verdict (:mod:`agentsim.verdict`).  For a
+sweep of one numeric key, the least-squares line of each measure's time to
+tolerance against it.  Nothing here depends on wall-clock time or on how the
+runs were executed, so the files of one sweep are byte-identical whatever
+``--jobs``.  Files are written all or nothing (:func:`agentsim.output.write_files`).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import IO, Any
+
+from agentsim.metrics import MEASURES
+from agentsim.output import write_files
+from agentsim.sweep import Fit, SweepResult
+
+__all__ = [
+    "csv_text",
+    "fit_lines",
+    "format_value",
+    "json_data",
+    "table",
+    "table_lines",
+    "write_sweep",
+]
+
+
+def format_value(value: Any) -> str:
+    """A varied value as printed: numbers with ``:g``, strings as they are, lists as JSON.
+
+    >>> format_value(10.0), format_value("fresh"), format_value([0, 2.5]), format_value(True)
+    ('10', 'fresh', '[0, 2.5]', 'true')
+    """
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int | float):
+        return f"{value:g}"
+    if isinstance(value, str):
+        return value
+    return json.dumps(value)
+
+
+def _time(k: int | None) -> str:
+    return "-" if k is None else str(k)
+
+
+def table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
+    """Right-aligned columns, two spaces apart, the first left-aligned.
+
+    >>> table(["a", "bb"], [["x", "1"], ["yyy", "22"]])
+    ['a    bb', 'x     1', 'yyy  22']
+    """
+    widths = [max(len(str(c)) for c in col) for col in zip(header, *rows, strict=True)]
+
+    def line(cells: Sequence[str]) -> str:
+        first = str(cells[0]).ljust(widths[0])
+        rest = [str(c).rjust(w) for c, w in zip(cells[1:], widths[1:], strict=True)]
+        return "  ".join([first, *rest]).rstrip()
+
+    return [line(header)] + [line(r) for r in rows]
+
+
+def table_lines(result: SweepResult) -> list[str]:
+    """The table ``agentsim sweep`` prints, then the fit lines (if any)."""
+    plan = result.plan
+    header = ["run", *plan.keys]
+    if plan.replicates > 1:
+        header += ["rep", "seed"]
+    header += [*MEASURES, "final global", "consensus", "verdict", "oscillation"]
+    rows = []
+    for row in result.rows:
+        m = row["measures"]
+        cells = [str(row["run"]), *(format_value(row["values"][k]) for k in plan.keys)]
+        if plan.replicates > 1:
+            cells += [str(row["replicate"]), str(row["seed"])]
+        cells += [_time(m[name]["time_iterations"]) for name in MEASURES]
+        cells += [
+            f"{m['global']['final']:.3e}",
+            "yes" if row["consensus"] else "no",
+            row["verdict"],
+            row["oscillation"],
+        ]
+        rows.append(cells)
+    lines = [
+        f"sweep      {plan.scenario.name}: {len(result.rows)} runs on {plan.engine}; "
+        f"times to tolerance in iterations ('-': not reached)",
+        *table(header, rows),
+    ]
+    return lines + fit_lines(result)
+
+
+def _fit_text(fit: Fit) -> str:
+    counted = f"{fit.n} runs, {fit.skipped} skipped as not reaching tolerance"
+    if fit.slope is None:
+        return f"no line: fewer than two values reached tolerance; {counted}"
+    r2 = "undefined (constant times)" if fit.r2 is None else f"{fit.r2:.4f}"
+    return f"slope {fit.slope:.4g}, intercept {fit.intercept:.4g}, R^2 {r2}; {counted}"
+
+
+def fit_lines(result: SweepResult) -> list[str]:
+    """``time to tolerance = slope * KEY + intercept`` per measure, for one numeric key."""
+    fits = result.fits()
+    if fits is None:
+        return []
+    key = result.plan.keys[0]
+    lines = [f"fit        least squares: time to tolerance (iterations) against {key}"]
+    return lines + [f"  {name:8} {_fit_text(fit)}" for name, fit in fits.items()]
+
+
+def _csv_value(value: Any) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, list | dict):
+        return json.dumps(value)
+    return str(value)
+
+
+def csv_text(result: SweepResult) -> str:
+    """``sweep.csv``: one row per run; times in iterations and seconds, empty if not reached."""
+    plan = result.plan
+    header = ["run", *plan.keys, "replicate", "seed"]
+    for name in MEASURES:
+        header += [f"{name}_time_iterations", f"{name}_time_seconds", f"{name}_final"]
+    header += ["consensus", "verdict", "oscillation"]
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(header)
+    for row in result.rows:
+        cells: list[Any] = [row["run"], *(row["values"][k] for k in plan.keys)]
+        cells += [row["replicate"], row["seed"]]
+        for name in MEASURES:
+            m = row["measures"][name]
+            cells += [m["time_iterations"], m["time_seconds"], m["final"]]
+        cells += [row["consensus"], row["verdict"], row["oscillation"]]
+        writer.writerow([_csv_value(c) for c in cells])
+    return out.getvalue()
+
+
+def json_data(result: SweepResult, version: str) -> dict[str, Any]:
+    """``sweep.json``: what was swept, every run's outcome, and the fits."""
+    plan = result.plan
+    fits = result.fits()
+    return {
+        "agentsim": version,
+        "scenario": plan.data,
+        "source": plan.scenario.source,
+        "engine": plan.engine,
+        "vary": {v.key: list(v.values) for v in plan.varies},
+        "replicates": plan.replicates,
+        "runs": list(result.rows),
+        "fit": None
+        if fits is None
+        else {"key": plan.keys[0], "measures": {n: f.as_dict() for n, f in fits.items()}},
+        "warnings": list(result.warnings),
+    }
+
+
+def _text(text: str) -> Callable[[IO[bytes]], None]:
+    return lambda f: f.write(text.encode())
+
+
+def write_sweep(directory: str | os.PathLike, result: SweepResult, version: str) -> list[Path]:
+    """Write ``sweep.csv`` and ``sweep.json`` into ``directory``, all or nothing."""
+    text = json.dumps(json_data(result, version), indent=2, allow_nan=False) + "\n"
+    return write_files(directory, {"sweep.csv": _text(csv_text(result)), "sweep.json": _text(text)})

@@ -1,0 +1,214 @@
+"""The sweep, compare and test subcommands: output, files, exit statuses, one-line errors."""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import pytest
+
+from agentsim.cli import main
+from agentsim.cli_batch import ProgressBar
+
+TINY = """
+name = "tiny"
+seed = 5
+[time]
+iterations = 200
+[algorithm]
+beta = 0.3
+[clusters]
+count = 3
+size = 4
+graph = "path"
+[leaders]
+graph = "path"
+latency = 2.0
+"""
+
+
+@pytest.fixture
+def tiny(tmp_path: Path) -> Path:
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY)
+    return path
+
+
+def one_line_error(capsys, *fragments: str) -> str:
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("agentsim: error: "), err
+    for fragment in fragments:
+        assert fragment in err, err
+    return err
+
+
+def test_sweep_prints_table_and_fit_and_writes_files(tiny, tmp_path, capsys):
+    out_dir = tmp_path / "out"
+    args = ["sweep", str(tiny), "--vary", "leaders.latency=0:6:2", "--engine", "matrix"]
+    assert main([*args, "--jobs", "1", "--out", str(out_dir)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("sweep      tiny: 4 runs on matrix")
+    assert out[1].split() == [
+        "run",
+        "leaders.latency",
+        "intra",
+        "leaders",
+        "global",
+        "final",
+        "global",
+        "consensus",
+        "verdict",
+        "oscillation",
+    ]
+    assert [line.split()[1] for line in out[2:6]] == ["0", "2", "4", "6"]
+    assert out[6].startswith("fit        least squares") and "leaders.latency" in out[6]
+    assert out[7].split()[:2] == ["intra", "slope"] and "R^2" in out[7]
+    assert out[-1].startswith("wrote") and "sweep.csv" in out[-1]
+    data = json.loads((out_dir / "sweep.json").read_text())
+    assert data["vary"] == {"leaders.latency": [0, 2, 4, 6]} and len(data["runs"]) == 4
+
+
+def test_sweep_files_identical_for_one_and_two_jobs(tiny, tmp_path, capsys):
+    base = ["sweep", str(tiny), "--vary", "leaders.latency=0,4", "--replicates", "2"]
+    base += ["--engine", "matrix"]
+    assert main([*base, "--jobs", "1", "--out", str(tmp_path / "one")]) == 0
+    assert main([*base, "--jobs", "2", "--out", str(tmp_path / "two")]) == 0
+    for name in ("sweep.csv", "sweep.json"):
+        assert (tmp_path / "one" / name).read_bytes() == (tmp_path / "two" / name).read_bytes()
+    out = capsys.readouterr().out
+    assert "rep" in out and "seed" in out
+
+
+def test_sweep_uses_the_scenarios_sweep_table(tmp_path, capsys):
+    path = tmp_path / "s.toml"
+    path.write_text(TINY + '[sweep]\nvary = ["algorithm.self_term=delayed,fresh"]\n')
+    assert main(["sweep", str(path), "--engine", "matrix", "--jobs", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "2 runs" in out and "algorithm.self_term" in out and "fit" not in out
+
+
+@pytest.mark.parametrize(
+    ("extra", "fragments"),
+    [
+        (["--vary", "leaders.latncy=1,2"], ["--vary: leaders.latncy", "did you mean 'latency'"]),
+        (["--vary", "leaders.latency=1,-2"], ["--vary: leaders.latency = -2", ">= 0"]),
+        (["--vary", "leaders.latency"], ["expected KEY=SPEC"]),
+        (["--vary", "leaders.latency=0:4:0"], ["non-zero"]),
+        ([], ["nothing to vary"]),
+        (["--vary", "leaders.latency=1", "--jobs", "0"], ["--jobs must be >= 1"]),
+        (["--vary", "leaders.latency=1", "--replicates", "0"], ["--replicates must be >= 1"]),
+        (["--vary", "leaders.latency=1", "--set", "time.iterations=0"], ["time.iterations"]),
+    ],
+)
+def test_sweep_errors_are_one_line_exit_2(tiny, capsys, extra, fragments):
+    assert main(["sweep", str(tiny), *extra]) == 2
+    one_line_error(capsys, *fragments)
+
+
+def test_sweep_of_missing_file(tmp_path, capsys):
+    assert main(["sweep", str(tmp_path / "nope.toml"), "--vary", "seed=1"]) == 2
+    one_line_error(capsys, "no such scenario file")
+
+
+def test_compare_prints_times_and_ratios(tiny, capsys):
+    args = ["compare", str(tiny), "--vary", "clusters.latency=0,3", "--engine", "matrix"]
+    assert main([*args, "--jobs", "1"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("compare    tiny: 2 variants on matrix")
+    assert out[1].split()[:6] == [
+        "variant",
+        "clusters",
+        "leaders",
+        "network",
+        "clusters/leaders",
+        "clusters/network",
+    ]
+    first = out[2].split()
+    assert first[0] == "latency=0"
+    clusters, leaders, network, ratio = (
+        float(first[1]),
+        float(first[2]),
+        float(first[3]),
+        float(first[5]),
+    )
+    assert ratio == pytest.approx(clusters / network, abs=0.005) and clusters < leaders
+
+
+def test_compare_error(tiny, capsys):
+    assert main(["compare", str(tiny), "--vary", "clusters.latency=a:b"]) == 2
+    one_line_error(capsys, "START:STOP")
+
+
+def test_test_command_pass_fail_and_error(tmp_path, tiny, capsys):
+    good = tmp_path / "good.toml"
+    good.write_text(TINY + "[expect]\nconsensus = true\nintra_time_max = 1000\n")
+    bad = tmp_path / "bad.toml"
+    bad.write_text(TINY + "[expect]\nconsensus = false\nglobal_time_min = 5\n")
+    assert main(["test", str(good), "--engine", "matrix"]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith(f"PASS  {good} (tiny, matrix): 2 expectations")
+    assert "1 scenarios: 1 passed, 0 failed, 0 without [expect]" in out
+    assert main(["test", str(good), str(bad), str(tiny), "--engine", "matrix"]) == 1
+    out = capsys.readouterr().out
+    assert f"FAIL  {bad} (tiny, matrix): 2 expectations, 1 failed" in out
+    assert "      FAIL  consensus = false: measured true" in out
+    assert "      ok    global_time_min = 5 s" in out
+    assert f"NONE  {tiny} (tiny): no [expect] table" in out
+    assert out.rstrip().endswith("3 scenarios: 1 passed, 1 failed, 1 without [expect]")
+    broken = tmp_path / "broken.toml"
+    broken.write_text(TINY + "[expect]\nconsensos = true\n")
+    assert main(["test", str(broken)]) == 2
+    one_line_error(capsys, "expect.consensos", "did you mean 'consensus'")
+
+
+def test_test_command_defaults_to_scenarios_here(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["test"]) == 2
+    one_line_error(capsys, "no scenarios")
+    (tmp_path / "scenarios").mkdir()
+    (tmp_path / "scenarios" / "a.toml").write_text(TINY + "[expect]\nconsensus = true\n")
+    assert main(["test", "--engine", "matrix", "-v"]) == 0
+    out = capsys.readouterr().out
+    assert "PASS  scenarios/a.toml" in out and "ok    consensus = true" in out
+
+
+@pytest.mark.parametrize("command", ["sweep", "compare", "test"])
+def test_help(command, capsys):
+    with pytest.raises(SystemExit) as info:
+        main([command, "--help"])
+    assert info.value.code == 0
+    assert len(capsys.readouterr().out) > 200
+
+
+class Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_bar_only_on_a_terminal():
+    quiet = io.StringIO()
+    ProgressBar(quiet)(1, 4)
+    assert quiet.getvalue() == ""
+    tty = Terminal()
+    bar = ProgressBar(tty, width=8)
+    bar(1, 4)
+    assert tty.getvalue() == "\r[##......] 1/4 runs"
+    bar(4, 4)
+    assert "4/4 runs" in tty.getvalue() and tty.getvalue().endswith("\r")
+
+
+def test_assumption_warnings_from_the_runs_are_printed_once(tmp_path, capsys):
+    # Paper weights on a path of followers are not doubly stochastic (Assumption 1).
+    text = TINY.replace('name = "tiny"', 'name = "tiny"\nallow_assumption_violations = true')
+    text = text.replace('graph = "path"\n[leaders]', 'graph = "path"\nweights = "paper"\n[leaders]')
+    path = tmp_path / "w.toml"
+    path.write_text(text)
+    args = ["sweep", str(path), "--vary", "leaders.latency=0,1,2", "--engine", "matrix"]
+    assert main([*args, "--jobs", "2"]) == 0
+    warned = [line for line in capsys.readouterr().err.splitlines() if "warning" in line]
+    assert warned and all(line.startswith("agentsim: warning: ") for line in warned)
+    assert len(warned) == len(set(warned))
+    path.write_text(text + "[expect]\nconsensus = true\n")
+    main(["test", str(path), "--engine", "matrix"])
+    assert "agentsim: warning: " in capsys.readouterr().err

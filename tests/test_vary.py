@@ -1,0 +1,96 @@
+"""The --vary KEY=SPEC syntax: lists, ranges, and their product."""
+
+from __future__ import annotations
+
+import pytest
+
+from agentsim.errors import ScenarioError
+from agentsim.vary import MAX_VALUES, parse_spec, parse_vary, product
+
+
+def values(spec: str) -> list:
+    return [v for v, _ in parse_spec(spec)]
+
+
+def test_lists_of_toml_values_and_words():
+    assert values("0,2,15") == [0, 2, 15]
+    assert values(" 0.5 , 1e-3 ") == [0.5, 1e-3]
+    assert values("delayed,fresh") == ["delayed", "fresh"]
+    assert values('"a,b",c') == ["a,b", "c"]
+    assert values("true,false") == [True, False]
+    assert values("[0, 2, 15],[15, 2, 0]") == [[0, 2, 15], [15, 2, 0]]
+    assert values("7") == [7]
+
+
+def test_texts_are_the_override_values():
+    assert [t for _, t in parse_spec("delayed, [0,2]")] == ["delayed", "[0,2]"]
+
+
+def test_integer_ranges_include_stop():
+    assert values("0:20:2") == list(range(0, 21, 2))
+    assert values("0:3") == [0, 1, 2, 3]
+    assert values("0:7:3") == [0, 3, 6]
+    assert values("10:0:-5") == [10, 5, 0]
+    assert values("-4:4:4") == [-4, 0, 4]
+    assert all(type(v) is int for v in values("0:20:2"))
+
+
+def test_float_ranges_are_rounded_and_include_stop():
+    assert values("0:1:0.1") == [0.0, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0]
+    assert values("0:0.3:0.1") == [0.0, 0.1, 0.2, 0.3]
+    assert values("1.5:2.5") == [1.5, 2.5]
+    assert [t for _, t in parse_spec("0:0.2:0.1")] == ["0.0", "0.1", "0.2"]
+
+
+@pytest.mark.parametrize(
+    ("spec", "fragment"),
+    [
+        ("", "needs values"),
+        ("0:x", "START:STOP"),
+        ("0:1:2:3", "START:STOP"),
+        ("0:10:0", "non-zero"),
+        ("0:10:-1", "lead from 0 to 10"),
+        ("0:inf", "finite"),
+        ("true:3", "START:STOP"),
+        ("1,,2", "empty item"),
+        (f"0:{MAX_VALUES}", f"more than {MAX_VALUES}"),
+    ],
+)
+def test_bad_specs(spec, fragment):
+    with pytest.raises(ScenarioError, match=fragment) as info:
+        parse_spec(spec, "--vary", "leaders.latency")
+    assert info.value.source == "--vary" and info.value.key == "leaders.latency"
+
+
+def test_parse_vary():
+    v = parse_vary("clusters.latency = 0,2,15")
+    assert (v.key, v.values, v.texts, v.numeric) == (
+        "clusters.latency",
+        (0, 2, 15),
+        ("0", "2", "15"),
+        True,
+    )
+    assert not parse_vary("algorithm.self_term=delayed,fresh").numeric
+    assert not parse_vary("allow_assumption_violations=true,false").numeric
+    for bad in ("leaders.latency", "=1,2"):
+        with pytest.raises(ScenarioError, match="KEY=SPEC"):
+            parse_vary(bad)
+
+
+def test_product_order_and_overrides():
+    combos = product([parse_vary("a.x=1,2"), parse_vary("b.y=p,q,r")])
+    assert [v for v, _ in combos] == [
+        (1, "p"),
+        (1, "q"),
+        (1, "r"),
+        (2, "p"),
+        (2, "q"),
+        (2, "r"),
+    ]
+    assert combos[4][1] == ("a.x=2", "b.y=q")
+    assert product([]) == [((), ())]
+
+
+def test_product_rejects_a_key_varied_twice():
+    with pytest.raises(ScenarioError, match="varied twice"):
+        product([parse_vary("a.x=1"), parse_vary("a.x=2")])
