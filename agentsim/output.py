@@ -16,7 +16,7 @@ from typing import IO
 
 import numpy as np
 
-from agentsim import theory
+from agentsim import bounds
 from agentsim.engines.base import Result
 from agentsim.errors import OutputError
 from agentsim.metrics import MEASURES
@@ -78,7 +78,7 @@ def summary(result: Result, scenario: Scenario, version: str) -> dict:
         },
         "messages": result.messages or None,
         "assumption_violations": list(model.violations),
-        "theory": theory.summary(model, result.x, result.measures.values),
+        "theory": bounds.summary(model, result.x, result.measures.values),
         "wall_seconds": result.wall_seconds,
     }
 

@@ -6,7 +6,7 @@ twice over:
 
 1. the lemma's own quantity: ``||X(k) - 1 xbar(k)^T||_2`` (:func:`theory.spread`)
    against ``rate^k ||X(0)||_2``;
-2. the per-agent series :func:`theory.measured` returns, through
+2. the per-agent series :func:`bounds.measured` returns, through
    ``max_i ||x_i - xbar|| <= ||X - 1 xbar^T||_2`` (a row's norm is at most the
    spectral norm) and ``max_{a,b} ||x_a - x_b|| <= 2 max_a ||x_a - xbar||`` (the
    ``leaders`` and ``global`` measures, bounded by twice Lemma 2 and Theorem 1).
@@ -26,6 +26,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from agentsim import bounds as B
 from agentsim import build_model, load_scenario, parse_scenario, simulate
 from agentsim import theory as T
 from agentsim.cli import main
@@ -174,7 +175,7 @@ def test_paper_large_violates_lemma_2_with_its_ring_of_leaders():
 def test_fresh_self_term_leaves_lemma_2_unproved_only_when_tau_is_positive():
     base = {"clusters": {"count": 3, "size": 3}, "leaders": {"graph": "path", "latency": 3.0}}
     fresh = model_of({**base, "algorithm": {"self_term": "fresh", "beta": 0.01}})
-    curves = T.bound_curves(fresh)
+    curves = B.bound_curves(fresh)
     assert curves["leaders"].startswith("not applicable: self_term = 'fresh'")
     assert curves["to_leader_average"].startswith("not applicable: self_term = 'fresh'")
     # The followers' Eq. (1) does not involve the leaders' self term: Lemmas 1 and 3 still hold.
@@ -183,7 +184,7 @@ def test_fresh_self_term_leaves_lemma_2_unproved_only_when_tau_is_positive():
     instant = model_of(
         {**base, "algorithm": {"self_term": "fresh"}, "leaders": {"graph": "path", "latency": 0}}
     )
-    assert isinstance(T.bound_curves(instant)["leaders"], np.ndarray)  # tau = 0: both readings
+    assert isinstance(B.bound_curves(instant)["leaders"], np.ndarray)  # tau = 0: both readings
 
 
 def test_fresh_self_term_really_escapes_the_delayed_bound():
@@ -192,15 +193,15 @@ def test_fresh_self_term_really_escapes_the_delayed_bound():
     data = {"clusters": {"count": 3, "size": 3}, "leaders": {"graph": "complete", "latency": 2}}
     delayed = model_of({**data, "algorithm": {"beta": 0.5}})
     fresh = replace(delayed, self_term="fresh")
-    curve = T.bound_curves(delayed)["leader_spread"]
-    spread = T.measured(simulate(fresh, "matrix").x, fresh)["leader_spread"]
+    curve = B.bound_curves(delayed)["leader_spread"]
+    spread = B.measured(simulate(fresh, "matrix").x, fresh)["leader_spread"]
     assert np.flatnonzero(spread > curve + ATOL)[0] == 5
-    assert isinstance(T.bound_curves(fresh)["leader_spread"], str)
+    assert isinstance(B.bound_curves(fresh)["leader_spread"], str)
 
 
 def test_tau_a_leaves_only_its_own_cluster_unproved():
     m = model_of({"clusters": {"count": 3, "size": 4, "latency": [0.0, 2.0, 0.0]}})
-    curves = T.bound_curves(m)
+    curves = B.bound_curves(m)
     assert "cluster 1 has tau_a = 2 s = 2 iterations" in curves["followers_1"]
     assert "cluster 1" in curves["to_leader_average_1"] and "cluster 1" in curves["intra"]
     for key in ("followers_0", "followers_2", "to_leader_average_0", "leaders"):
@@ -215,7 +216,7 @@ def test_assumption_violations_and_out_of_range_beta_are_not_bounded():
             "clusters": {"count": 3, "size": 3},
         }
     )
-    assert "(Assumption 2)" in T.bound_curves(paper)["leaders"]
+    assert "(Assumption 2)" in B.bound_curves(paper)["leaders"]
     steep = model_of(
         {
             "clusters": {"count": 3, "size": 3},
@@ -223,10 +224,10 @@ def test_assumption_violations_and_out_of_range_beta_are_not_bounded():
             "algorithm": {"beta": 0.5},
         }
     )
-    assert "violates Lemma 2's condition" in T.bound_curves(steep)["leader_spread"]
+    assert "violates Lemma 2's condition" in B.bound_curves(steep)["leader_spread"]
     lonely = model_of({"clusters": {"sizes": [1, 3]}})
-    assert T.bound_curves(lonely)["followers_0"] == "not applicable: cluster 0 has no followers"
-    assert isinstance(T.bound_curves(lonely)["to_leader_average_0"], np.ndarray)
+    assert B.bound_curves(lonely)["followers_0"] == "not applicable: cluster 0 has no followers"
+    assert isinstance(B.bound_curves(lonely)["to_leader_average_0"], np.ndarray)
 
 
 # ---- the curves, by hand -----------------------------------------------------------------
@@ -240,7 +241,7 @@ def test_curves_by_hand_on_two_clusters_of_three():
     assert th.eta == pytest.approx(0.8) and th.p_max == 3.0
     assert th.residual == pytest.approx(2 * 3 * 0.2 / 0.5)
     k = np.arange(41)
-    c = T.bound_curves(m)
+    c = B.bound_curves(m)
     np.testing.assert_allclose(c["leader_spread"], 2 * 0.8**k * math.sqrt(2))
     np.testing.assert_allclose(c["leaders"], 4 * 0.8**k * math.sqrt(2))
     np.testing.assert_allclose(c["followers_0"], [math.sqrt(10)] + [0.0] * 40)
@@ -256,7 +257,7 @@ def test_lemma_2_is_tight_up_to_its_factor_two_when_delta_c_is_zero():
     m = model_of(explicit([1, 3, -1, -1, 2, 0]))
     x = simulate(m, "matrix").x
     spreads = np.array([T.spread(x[k, m.network.leaders]) for k in range(x.shape[0])])
-    np.testing.assert_allclose(spreads / T.bound_curves(m)["leader_spread"], 0.5, rtol=1e-12)
+    np.testing.assert_allclose(spreads / B.bound_curves(m)["leader_spread"], 0.5, rtol=1e-12)
 
 
 def tight_followers() -> tuple:
@@ -279,7 +280,7 @@ def test_lemma_1_with_exponent_k_is_attained():
     th = T.analyse(m)
     assert th.sigma[0] == pytest.approx(2 / 3)
     # ||Y(k)|| = (0.5 * 2/3)^k sqrt(2): the proved bound holds with equality.
-    np.testing.assert_allclose(y, T.bound_curves(m)["followers_0"], rtol=1e-12)
+    np.testing.assert_allclose(y, B.bound_curves(m)["followers_0"], rtol=1e-12)
     np.testing.assert_allclose(y, (1 / 3) ** np.arange(41) * math.sqrt(2), rtol=1e-12)
 
 
@@ -314,7 +315,7 @@ def bipartite_followers() -> tuple:
 def test_lemma_1_rate_is_the_second_singular_value():
     m, y = bipartite_followers()
     assert T.analyse(m).sigma[0] == pytest.approx(0.5)
-    np.testing.assert_allclose(y, T.bound_curves(m)["followers_0"], rtol=1e-12)
+    np.testing.assert_allclose(y, B.bound_curves(m)["followers_0"], rtol=1e-12)
 
 
 @pytest.mark.xfail(
@@ -371,8 +372,8 @@ def test_simulation_stays_under_every_bound_when_the_assumptions_hold(data, shar
     th = T.analyse(m)
     assert th.lemma2_condition and th.lemma2 is None, th.lemma2
     x = simulate(m, "matrix").x
-    curves = T.bound_curves(th)
-    series = T.measured(x, m)
+    curves = B.bound_curves(th)
+    series = B.measured(x, m)
     slack = ATOL * max(1.0, th.p_max)
     for key, curve in curves.items():
         if isinstance(curve, str):  # only clusters without followers may lack a bound
@@ -387,7 +388,7 @@ def test_simulation_stays_under_every_bound_when_the_assumptions_hold(data, shar
         for a in range(net.n_clusters):
             if isinstance(curves[f"followers_{a}"], np.ndarray):
                 assert T.spread(x[k, net.followers(a)]) <= curves[f"followers_{a}"][k] + slack
-    report = T.compare(x, m)
+    report = B.compare(x, m)
     assert all(r["held"] for r in report.values() if r["applicable"])
 
 
