@@ -9,13 +9,13 @@ naming the file, the dotted key, the bad value and what would be valid.
 
 from __future__ import annotations
 
-import copy
 import os
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from agentsim import overrides as overrides_module
 from agentsim.errors import MISSING, ScenarioError
 from agentsim.metrics import MEASURES
 from agentsim.topology import STATIC_LEADER_GRAPHS
@@ -26,7 +26,6 @@ from agentsim.validate import (
     alternatives,
     is_seq,
     kind_of,
-    unknown_key,
 )
 from agentsim.vary import parse_vary
 from agentsim.verdict import OSCILLATIONS, STATES
@@ -419,7 +418,9 @@ def _sweep(ctx: Context, t: Table, present: bool) -> SweepSpec | None:
     for i, text in enumerate(value):
         try:
             vary = parse_vary(text, ctx.source)
-            _split_override(f"{vary.key}={vary.texts[0]}", ctx.source)
+            overrides_module.split_override(
+                f"{vary.key}={vary.texts[0]}", ctx.source, SECTIONS, TOP_KEYS
+            )
         except ScenarioError as exc:
             ctx.fail(f"sweep.vary[{i}]", text, f"{exc.key}: {exc.problem}")
     return SweepSpec(
@@ -459,64 +460,13 @@ def _expect(ctx: Context, t: Table, sweep: bool) -> ExpectSpec:
     return ExpectSpec(tuple(checks))
 
 
-def _split_override(text: str, source: str) -> tuple[str, Any]:
-    key, sep, raw = text.partition("=")
-    key, raw = key.strip(), raw.strip()
-    if not sep or not key:
-        raise ScenarioError(source, text, MISSING, "expected KEY=VALUE, e.g. leaders.latency=5")
-    try:
-        parsed = tomllib.loads(f"v = {raw}")
-        value = parsed["v"] if len(parsed) == 1 else raw
-    except tomllib.TOMLDecodeError:
-        value = raw
-    section, _, sub = key.partition(".")
-    if not sub:
-        if key in SECTIONS:
-            problem = f"is a table; set one of its keys, e.g. {key}.{SECTIONS[key][0]}=..."
-            raise ScenarioError(source, key, value, problem)
-        if key not in TOP_KEYS:
-            raise unknown_key(source, key, value, TOP_KEYS + tuple(SECTIONS))
-    elif section not in SECTIONS:
-        raise unknown_key(source, section, value, tuple(SECTIONS))
-    elif "." in sub:
-        problem = f"a key is KEY or SECTION.KEY, e.g. {section}.{SECTIONS[section][0]}"
-        raise ScenarioError(source, key, value, problem)
-    elif sub not in SECTIONS[section]:
-        raise unknown_key(source, key, value, SECTIONS[section])
-    return key, value
-
-
-def _apply(data: Mapping, overrides: Sequence[str], source: str) -> tuple[dict, frozenset[str]]:
-    out = {k: copy.deepcopy(dict(v) if isinstance(v, Mapping) else v) for k, v in data.items()}
-    done: set[str] = set()
-    for text in overrides:
-        key, value = _split_override(text, source)
-        section, _, sub = key.partition(".")
-        if sub:
-            table = out.setdefault(section, {})
-            if not isinstance(table, dict):
-                raise ScenarioError(source, key, value, f"cannot be set: {section} is not a table")
-            table[sub] = value
-        else:
-            out[key] = value
-        done.add(key)
-    for section, kinds in _GRAPH_KINDS.items():
-        table = out.get(section)
-        graph = table.get("graph") if isinstance(table, dict) else None
-        if f"{section}.graph" in done and isinstance(graph, str) and graph in kinds:
-            for param in {p for params in kinds.values() for p in params}:
-                if param not in kinds[graph] and f"{section}.{param}" not in done:
-                    table.pop(param, None)
-    return out, frozenset(done)
-
-
 def apply_overrides(data: dict, overrides: Sequence[str], source: str = "--set") -> dict:
     """Return a new nested dict: ``data`` with each ``"dotted.key=value"`` applied.
 
     The value is read as a TOML value, or else as a plain string.  When an override
     changes a ``graph``, parameters from ``data`` that do not apply to it are dropped.
     """
-    return _apply(data, overrides, source)[0]
+    return overrides_module.apply(data, overrides, source, SECTIONS, TOP_KEYS, _GRAPH_KINDS)[0]
 
 
 def parse_scenario(
@@ -546,7 +496,9 @@ def parse_scenario(
     """
     if not isinstance(data, Mapping):
         raise ScenarioError(source, "", data, "a scenario must be a table of keys")
-    data, overridden = _apply(data, overrides, "--set")
+    data, overridden = overrides_module.apply(
+        data, overrides, "--set", SECTIONS, TOP_KEYS, _GRAPH_KINDS
+    )
     ctx = Context(source, overridden)
     top = Table(ctx, "", data, TOP_KEYS + tuple(SECTIONS))
     tables = {s: Table(ctx, s, data.get(s, {}), keys) for s, keys in SECTIONS.items()}
