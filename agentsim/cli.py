@@ -193,18 +193,23 @@ def _simulate(args: argparse.Namespace, scenario: Scenario, model: Model) -> Res
     as it completes; ``matrix`` is done in moments and sends its finished
     trajectory in one go.  What exists before the run (modules, the model)
     lives through it: ``gc.freeze`` keeps it out of the collector's passes over
-    the many short-lived objects of a ``des`` run.
+    the many short-lived objects of a ``des`` run (measured: importing rerun
+    otherwise slows ``des`` by 8 %), and ``gc.unfreeze`` hands it back after.
     """
-    if not (args.rrd or args.spawn or args.connect):
+    try:
         gc.freeze()
-        return simulate(model, args.engine, Progress())
-    from agentsim import rerun_output
+        if not (args.rrd or args.spawn or args.connect):
+            return simulate(model, args.engine, Progress())
+        from agentsim import rerun_output
 
-    gc.freeze()
-    where = {"rrd": args.rrd, "spawn": args.spawn, "connect": args.connect}
-    with rerun_output.recording_session("agentsim", **where) as recording:
-        sink = rerun_output.RerunSink(recording, scenario=scenario, live=args.engine == "des")
-        return simulate(model, args.engine, Sinks([Progress(), sink]))
+        gc.freeze()
+        where = {"rrd": args.rrd, "spawn": args.spawn, "connect": args.connect}
+        with rerun_output.recording_session("agentsim", **where) as recording:
+            live = args.engine == "des"
+            sink = rerun_output.RerunSink(recording, scenario=scenario, live=live)
+            return simulate(model, args.engine, Sinks([Progress(), sink]))
+    finally:
+        gc.unfreeze()
 
 
 def _run(args: argparse.Namespace) -> int:
