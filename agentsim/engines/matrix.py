@@ -19,12 +19,19 @@ from agentsim.sinks import Sink
 __all__ = ["run"]
 
 
-def _follower_groups(model: Model) -> list[tuple[int, int, np.ndarray, sp.csr_array, np.ndarray]]:
-    """Per distinct cluster delay ``d``: ``(d, s, rows, off-diagonal W rows, diagonal)``."""
+def _follower_groups(model: Model) -> list[tuple[int, int, sp.csr_array, np.ndarray | None]]:
+    """Eq. (1) as ``A @ x(k - d) + b * x(k - s)`` per distinct ``(d, s)`` of the clusters.
+
+    ``A`` is ``(N, N)`` and zero outside the group's follower rows:
+    ``(1 - gamma) w_ij`` off the diagonal and ``gamma`` in the column of each
+    follower's leader; when ``s == d`` (the delayed reading) the self term
+    ``(1 - gamma) w_ii`` joins ``A``'s diagonal and ``b`` is None.
+    """
     net = model.network
+    n, gamma = net.n_agents, model.gamma
     w = net.weight_matrix()
     diag = w.diagonal()
-    off = (w - sp.diags_array(diag)).tocsr()
+    leader_of = net.leaders[net.cluster]
     groups = []
     for d, s in sorted(set(zip(model.cluster_delay, model.cluster_self_delay, strict=True))):
         clusters = [
@@ -33,8 +40,16 @@ def _follower_groups(model: Model) -> list[tuple[int, int, np.ndarray, sp.csr_ar
             if (model.cluster_delay[a], model.cluster_self_delay[a]) == (d, s)
         ]
         rows = np.concatenate([net.followers(a) for a in clusters]).astype(int)
-        if rows.size:
-            groups.append((d, s, rows, off[rows], diag[rows][:, None]))
+        if not rows.size:
+            continue
+        keep = sp.diags_array(np.isin(np.arange(n), rows).astype(float))
+        pull = sp.csr_array((np.full(rows.size, gamma), (rows, leader_of[rows])), shape=(n, n))
+        mixing = (1.0 - gamma) * (keep @ (w - sp.diags_array(diag))) + pull
+        self_weight = (1.0 - gamma) * diag * np.isin(np.arange(n), rows)
+        if s == d:
+            groups.append((d, s, (mixing + sp.diags_array(self_weight)).tocsr(), None))
+        else:
+            groups.append((d, s, mixing.tocsr(), self_weight[:, None]))
     return groups
 
 
@@ -42,7 +57,6 @@ def run(model: Model, sink: Sink | None = None) -> Result:
     """Simulate ``model`` as a matrix recursion; report to ``sink``."""
     net = model.network
     leaders = net.leaders
-    leader_of = leaders[net.cluster]
     recorder = Recorder(model, "matrix", sink)
     recorder.record(0, model.initial)
 
@@ -53,18 +67,17 @@ def run(model: Model, sink: Sink | None = None) -> Result:
     v_diag = np.stack([np.diag(v) for v in net.leader_weights])[:, :, None]
     v_off = np.stack([v - np.diag(np.diag(v)) for v in net.leader_weights])
     d_c, s_c = model.leader_delay, model.leader_self_delay
-    g, b = model.gamma, model.beta
+    b = model.beta
 
     for k in range(model.iterations):
-        now = buf[k % ring]
-        new = np.empty_like(now)
-        for d, s, rows, off, diag in groups:
-            past = buf[(k - d) % ring]
-            own = buf[(k - s) % ring][rows]
-            new[rows] = (1.0 - g) * (diag * own + off @ past) + g * past[leader_of[rows]]
+        new = np.zeros_like(buf[0])
+        for d, s, mixing, self_weight in groups:
+            new += mixing @ buf[(k - d) % ring]
+            if self_weight is not None:
+                new += self_weight * buf[(k - s) % ring]
         p = net.schedule.at[k]
         mix = v_diag[p] * buf[(k - s_c) % ring][leaders] + v_off[p] @ buf[(k - d_c) % ring][leaders]
-        new[leaders] = (1.0 - b) * now[leaders] + b * mix
-        buf[(k + 1) % ring] = new
+        new[leaders] = (1.0 - b) * buf[k % ring][leaders] + b * mix
+        buf[(k + 1) % ring] = new  # after every read: this row held x(k - max delay)
         recorder.record(k + 1, new)
     return recorder.result()
