@@ -149,7 +149,10 @@ def _num(v: float | None) -> float | None:
 
 
 def compare(
-    x: np.ndarray, model: Model, known: dict[str, np.ndarray] | None = None
+    x: np.ndarray,
+    model: Model,
+    known: dict[str, np.ndarray] | None = None,
+    recorded: np.ndarray | None = None,
 ) -> dict[str, dict]:
     """Whether the trajectory stays under each bound; JSON-ready (no NaN or inf).
 
@@ -157,19 +160,25 @@ def compare(
     (measured ``<= bound + SLACK max(1, P)`` at every iteration; None when not
     applicable), ``first_exceeded_iteration``, ``max_excess`` (largest
     ``measured - bound``), and the bound and measured values at the last iteration.
+    ``recorded`` names the iterations of ``x``'s rows when the trajectory is
+    thinned (``[time] record_every``); the check then covers those iterations.
     """
     th = analyse(model)
+    if recorded is None:
+        recorded = np.arange(x.shape[0])
+    known = {key: np.asarray(v)[recorded] for key, v in (known or {}).items()}
     series = measured(x, model, known)
     slack = SLACK * max(1.0, th.p_max)
     out = {}
     for key, curve in bound_curves(th).items():
         m = series[key]
+        curve = curve if isinstance(curve, str) else curve[recorded]
         row = {"bounds": statements(len(th.followers))[key], "measured_final": _num(m[-1])}
         if isinstance(curve, str):
             row |= {"applicable": False, "reason": curve.removeprefix(NA), "held": None}
             row |= {"first_exceeded_iteration": None, "max_excess": None, "bound_final": None}
         else:
-            over = np.flatnonzero(~(m <= curve + slack))
+            over = recorded[np.flatnonzero(~(m <= curve + slack))]
             row |= {
                 "applicable": True,
                 "reason": None,
@@ -183,7 +192,10 @@ def compare(
 
 
 def summary(
-    model: Model, x: np.ndarray | None = None, known: dict[str, np.ndarray] | None = None
+    model: Model,
+    x: np.ndarray | None = None,
+    known: dict[str, np.ndarray] | None = None,
+    recorded: np.ndarray | None = None,
 ) -> dict:
     """The numbers of :func:`analyse` as JSON-ready data, with :func:`compare` when ``x`` is given.
 
@@ -223,5 +235,5 @@ def summary(
         },
     }
     if x is not None:
-        data["bounds"] = compare(x, model, known)
+        data["bounds"] = compare(x, model, known, recorded)
     return data

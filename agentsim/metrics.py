@@ -100,17 +100,41 @@ class Measures:
         Agent id of each cluster's leader.
     iterations : int
         The run computes states ``x(0) .. x(iterations)``.
+
+    Attributes
+    ----------
+    values : dict of str to numpy.ndarray, shape (iterations + 1,)
+        Each measure of :data:`MEASURES` at every iteration.
+    cluster_intra : numpy.ndarray, shape (iterations + 1, r)
+        ``intra`` of each cluster alone: ``max_{i in a} ||x_i - x_la||``.
     """
 
     def __init__(self, cluster: np.ndarray, leaders: np.ndarray, iterations: int):
         self.leaders = np.asarray(leaders, dtype=int)
-        self.leader_of = self.leaders[np.asarray(cluster, dtype=int)]
+        cluster = np.asarray(cluster, dtype=int)
+        self.leader_of = self.leaders[cluster]
+        self.cluster = cluster
+        # Contiguous clusters (as networks build them) take one reduceat per iteration.
+        self._starts = (
+            np.searchsorted(cluster, np.arange(self.leaders.size))
+            if (np.diff(cluster) >= 0).all()
+            else None
+        )
         self.values = {name: np.full(iterations + 1, np.nan) for name in MEASURES}
+        self.cluster_intra = np.full((iterations + 1, self.leaders.size), np.nan)
 
     def record(self, k: int, x: np.ndarray) -> dict[str, float]:
         """Compute the measures of ``x(k)`` (shape ``(N, dim)``), store and return them."""
+        gap = x - x[self.leader_of]
+        to_leader = np.abs(gap[:, 0]) if x.shape[1] == 1 else np.sqrt((gap**2).sum(axis=1))
+        if self._starts is not None:
+            per_cluster = np.maximum.reduceat(to_leader, self._starts)
+        else:
+            per_cluster = np.zeros(self.leaders.size)
+            np.maximum.at(per_cluster, self.cluster, to_leader)
+        self.cluster_intra[k] = per_cluster
         now = {
-            "intra": intra_disagreement(x, self.leader_of),
+            "intra": float(per_cluster.max()) if per_cluster.size else 0.0,
             "leaders": leader_disagreement(x, self.leaders),
             "global": global_disagreement(x),
         }

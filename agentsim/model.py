@@ -44,6 +44,8 @@ class Model:
         ``tau``, seconds.
     tolerance : float
         ``eps`` for the times to tolerance.
+    record_every : int
+        The trajectory keeps ``x(k)`` for every ``record_every``-th ``k`` and the last.
     violations : tuple of str
         Assumption violations the scenario allowed (empty for a clean network).
     """
@@ -59,6 +61,7 @@ class Model:
     leader_latency: float
     tolerance: float
     violations: tuple[str, ...] = ()
+    record_every: int = 1
 
     @property
     def dim(self) -> int:
@@ -83,6 +86,12 @@ class Model:
     def leader_self_delay(self) -> int:
         """``s_C``: ``d_C`` for the delayed reading, 0 for fresh."""
         return self.leader_delay if self.self_term == "delayed" else 0
+
+    @cached_property
+    def recorded(self) -> np.ndarray:
+        """Iterations whose states the trajectory keeps: every ``record_every``-th, and the last."""
+        kept = np.arange(0, self.iterations + 1, self.record_every)
+        return kept if kept[-1] == self.iterations else np.append(kept, self.iterations)
 
     @cached_property
     def max_delay(self) -> int:
@@ -143,5 +152,6 @@ def build_model(scenario: Scenario) -> Model:
         cluster_latency=tuple(c.latency),
         leader_latency=lead.latency,
         tolerance=scenario.metrics.tolerance,
+        record_every=scenario.time.record_every,
         violations=tuple(violations),
     )

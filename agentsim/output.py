@@ -26,9 +26,18 @@ __all__ = ["network_arrays", "summary", "trajectory_arrays", "write_outputs"]
 
 
 def trajectory_arrays(result: Result) -> dict[str, np.ndarray]:
-    """``x`` (iterations+1, N, dim), ``t`` seconds, ``cluster`` (N,), ``leaders`` (r,)."""
+    """``x`` (recorded, N, dim); ``iteration`` and ``t`` (s) of its rows; ``cluster``; ``leaders``.
+
+    Without ``[time] record_every`` the rows are every iteration ``0..iterations``.
+    """
     net = result.model.network
-    return {"x": result.x, "t": result.t, "cluster": net.cluster, "leaders": net.leaders}
+    return {
+        "x": result.x,
+        "iteration": result.recorded,
+        "t": result.t,
+        "cluster": net.cluster,
+        "leaders": net.leaders,
+    }
 
 
 def network_arrays(result: Result) -> dict[str, np.ndarray]:
@@ -78,7 +87,7 @@ def summary(result: Result, scenario: Scenario, version: str) -> dict:
         },
         "messages": result.messages or None,
         "assumption_violations": list(model.violations),
-        "theory": bounds.summary(model, result.x, result.measures.values),
+        "theory": bounds.summary(model, result.x, result.measures.values, result.recorded),
         "wall_seconds": result.wall_seconds,
     }
 

@@ -68,7 +68,7 @@ LEADER_GRAPHS = {
 WEIGHTS = RULES
 SELF_TERMS = ("delayed", "fresh")
 SECTIONS = {
-    "time": ("dt", "iterations"),
+    "time": ("dt", "iterations", "record_every"),
     "algorithm": ("gamma", "beta", "self_term"),
     "initial": ("low", "high", "dim", "values"),
     "clusters": (
@@ -92,10 +92,15 @@ _GRAPH_KINDS = {"clusters": CLUSTER_GRAPHS, "leaders": LEADER_GRAPHS}
 
 @dataclass(frozen=True, slots=True)
 class TimeSpec:
-    """``dt``: seconds per iteration (> 0); ``iterations``: number of iterations (>= 1)."""
+    """``dt``: seconds per iteration (> 0); ``iterations``: number of iterations (>= 1).
+
+    ``record_every``: keep the states of every this many iterations (and the last)
+    in the trajectory; the measures are still computed at every iteration.
+    """
 
     dt: float = 1.0
     iterations: int = 200
+    record_every: int = 1
 
 
 @dataclass(frozen=True, slots=True)
@@ -523,6 +528,7 @@ def parse_scenario(
         time=TimeSpec(
             dt=t.number("dt", 1.0, lambda x: x > 0, "> 0 (seconds per iteration)"),
             iterations=t.integer("iterations", 200, lambda n: n >= 1, ">= 1"),
+            record_every=t.integer("record_every", 1, lambda n: n >= 1, ">= 1 (iterations)"),
         ),
         algorithm=AlgorithmSpec(
             gamma=a.number("gamma", 0.5, lambda x: 0 < x <= 1, "in (0, 1]"),

@@ -159,3 +159,14 @@ def test_every_command_has_help():
     for args in (["--help"], ["run", "--help"], ["check", "--help"]):
         done = run_cli(*args)
         assert done.returncode == 0 and "usage: agentsim" in done.stdout
+
+
+def test_record_every_thins_the_written_trajectory(tiny, tmp_path, capsys):
+    assert main(["run", str(tiny), "--set", "time.record_every=10", "--out", str(tmp_path)]) == 0
+    traj = np.load(tmp_path / "trajectory.npz")
+    assert traj["x"].shape == (4, 8, 1)
+    np.testing.assert_array_equal(traj["iteration"], [0, 10, 20, 30])
+    np.testing.assert_array_equal(traj["t"], [0.0, 10.0, 20.0, 30.0])
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["scenario"]["time"]["record_every"] == 10
+    assert summary["measures"]["global"]["final"] == pytest.approx(float(np.ptp(traj["x"][-1])))

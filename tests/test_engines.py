@@ -247,3 +247,16 @@ def test_sink_sees_every_iteration_as_it_completes(engine):
 def test_unknown_engine_is_rejected():
     with pytest.raises(ValueError, match="unknown engine 'fast'"):
         simulate(build_model(parse_scenario(small())), "fast")
+
+
+@pytest.mark.parametrize("engine", ["des", "matrix"])
+def test_record_every_thins_the_trajectory_but_not_the_measures(engine):
+    full = build_model(parse_scenario(small()))
+    thin = build_model(parse_scenario(small(time={"iterations": 40, "record_every": 7})))
+    a, b = simulate(full, engine), simulate(thin, engine)
+    assert b.recorded.tolist() == [0, 7, 14, 21, 28, 35, 40]
+    np.testing.assert_array_equal(b.x, a.x[b.recorded])
+    np.testing.assert_array_equal(b.t, b.recorded * 1.0)
+    for name in ("intra", "leaders", "global"):
+        np.testing.assert_array_equal(b.measures.values[name], a.measures.values[name])
+    assert b.times() == a.times()

@@ -258,3 +258,10 @@ def test_measures_in_two_dimensions():
     m = Measures(np.array([0, 0, 1]), np.array([0, 2]), iterations=0)
     now = m.record(0, np.array([[0.0, 0.0], [3.0, 4.0], [6.0, 8.0]]))
     assert now == {"intra": 5.0, "leaders": 10.0, "global": 10.0}
+
+
+def test_cluster_intra_is_each_clusters_own_disagreement():
+    m = Measures(np.array([0, 0, 0, 1, 1]), np.array([0, 3]), iterations=0)
+    m.record(0, np.array([[0.0], [2.0], [-3.0], [5.0], [4.0]]))
+    np.testing.assert_array_equal(m.cluster_intra[0], [3.0, 1.0])
+    assert m.values["intra"][0] == 3.0

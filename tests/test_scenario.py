@@ -223,7 +223,7 @@ def test_defaults():
 
 def test_to_dict_defaults_are_filled_in_and_only_applicable_params():
     d = parse_scenario(BASE).to_dict()
-    assert d["time"] == {"dt": 1.0, "iterations": 200}
+    assert d["time"] == {"dt": 1.0, "iterations": 200, "record_every": 1}
     assert d["algorithm"] == {"gamma": 0.5, "beta": 0.1, "self_term": "delayed"}
     assert d["initial"] == {"dim": 1, "low": -4.0, "high": 4.0}
     assert d["clusters"] == {

@@ -23,8 +23,11 @@ class Result:
     model : Model
     engine : str
         ``"des"`` or ``"matrix"``.
-    x : numpy.ndarray, shape (iterations + 1, N, dim)
-        ``x[k]`` is the state of every agent at iteration ``k``.
+    x : numpy.ndarray, shape (len(recorded), N, dim)
+        ``x[n]`` is the state of every agent at iteration ``recorded[n]``.
+    recorded : numpy.ndarray of int
+        The iterations kept in ``x``: all of ``0..iterations`` unless the
+        scenario sets ``[time] record_every``.
     measures : Measures
         The three measures at every iteration.
     wall_seconds : float
@@ -37,6 +40,7 @@ class Result:
     model: Model
     engine: str
     x: np.ndarray
+    recorded: np.ndarray
     measures: Measures
     wall_seconds: float
     messages: dict[str, int] = field(default_factory=dict)
@@ -44,7 +48,7 @@ class Result:
     @property
     def t(self) -> np.ndarray:
         """Simulated time of every recorded iteration, seconds."""
-        return np.arange(self.x.shape[0]) * self.model.dt
+        return self.recorded * self.model.dt
 
     def times(self) -> dict[str, int | None]:
         """Each measure's time to the model's tolerance, in iterations (None: not reached)."""
@@ -59,16 +63,19 @@ class Recorder:
         self.model = model
         self.engine = engine
         self.sink = sink or Sink()
-        self.x = np.empty((model.iterations + 1, net.n_agents, model.dim))
+        self.recorded = model.recorded
+        self.x = np.empty((self.recorded.size, net.n_agents, model.dim))
+        self._row = {int(k): n for n, k in enumerate(self.recorded)}
         self.measures = Measures(net.cluster, net.leaders, model.iterations)
         self._started = time.perf_counter()
         self.sink.start(model)
 
     def record(self, k: int, x: np.ndarray) -> None:
-        """Store ``x(k)`` and its measures, and report them."""
-        self.x[k] = x
-        stored = self.x[k]
-        self.sink.iteration(k, stored, self.measures.record(k, stored))
+        """Compute the measures of ``x(k)``, keep ``x(k)`` if ``k`` is recorded, report both."""
+        row = self._row.get(k)
+        if row is not None:
+            self.x[row] = x
+        self.sink.iteration(k, x, self.measures.record(k, x))
 
     def result(self, messages: dict[str, int] | None = None) -> Result:
         """The finished run; reports it to the sink."""
@@ -77,6 +84,7 @@ class Recorder:
             self.model,
             self.engine,
             self.x,
+            self.recorded,
             self.measures,
             time.perf_counter() - self._started,
             dict(messages or {}),
