@@ -11,6 +11,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import networkx as nx
 import numpy as np
@@ -21,6 +22,11 @@ from agentsim.topology import LeaderSchedule, follower_graph, leader_schedule
 from agentsim.weights import weight_matrix, weight_problems
 
 __all__ = ["Network", "build_network", "check_assumptions"]
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
 
 
 @dataclass(frozen=True)
@@ -56,15 +62,15 @@ class Network:
     def n_clusters(self) -> int:
         return len(self.sizes)
 
-    @property
+    @cached_property
     def leaders(self) -> np.ndarray:
-        """Agent id of each cluster's leader, shape ``(r,)``."""
-        return np.concatenate([[0], np.cumsum(self.sizes)[:-1]]).astype(int)
+        """Agent id of each cluster's leader, shape ``(r,)`` (read-only)."""
+        return _frozen(np.concatenate([[0], np.cumsum(self.sizes)[:-1]]).astype(int))
 
-    @property
+    @cached_property
     def cluster(self) -> np.ndarray:
-        """Cluster index of every agent, shape ``(N,)``."""
-        return np.repeat(np.arange(self.n_clusters), self.sizes)
+        """Cluster index of every agent, shape ``(N,)`` (read-only)."""
+        return _frozen(np.repeat(np.arange(self.n_clusters), self.sizes))
 
     def followers(self, a: int) -> np.ndarray:
         """Agent ids of the followers of cluster ``a``, in local index order."""

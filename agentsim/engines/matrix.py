@@ -1,10 +1,11 @@
 """The matrix engine: the same model as a vectorised recursion (Eq. (3) and its follower twin).
 
-States live in a ring buffer of ``max delay + 1`` rows of shape ``(N, dim)``;
-row ``k % H`` holds ``x(k)`` and, before it is first written, ``x(0)``, which is
-the model's value of ``x(t)`` for ``t <= 0``.  Followers are grouped by their
-cluster's delay, so the Python loop runs over distinct delays, never over
-agents.
+States live in a ring of ``max delay + 1`` arrays of shape ``(N, dim)``;
+slot ``k % H`` holds ``x(k)`` and, before it is first written, ``x(0)``, which is
+the model's value of ``x(t)`` for ``t <= 0``.  Each iteration's new state is a
+fresh array put in its slot, never written in place, so no slot is shared.
+Followers are grouped by their cluster's delay, so the Python loop runs over
+distinct delays, never over agents.
 """
 
 from __future__ import annotations
@@ -61,8 +62,7 @@ def run(model: Model, sink: Sink | None = None) -> Result:
     recorder.record(0, model.initial)
 
     ring = model.max_delay + 1
-    buf = np.empty((ring, net.n_agents, model.dim))
-    buf[:] = model.initial
+    buf = [model.initial.astype(float)] * ring  # row k % ring is x(k); x(0) until written
     groups = _follower_groups(model)
     v_diag = np.stack([np.diag(v) for v in net.leader_weights])[:, :, None]
     v_off = np.stack([v - np.diag(np.diag(v)) for v in net.leader_weights])
@@ -70,14 +70,17 @@ def run(model: Model, sink: Sink | None = None) -> Result:
     b = model.beta
 
     for k in range(model.iterations):
-        new = np.zeros_like(buf[0])
+        new = None
         for d, s, mixing, self_weight in groups:
-            new += mixing @ buf[(k - d) % ring]
+            term = mixing @ buf[(k - d) % ring]
             if self_weight is not None:
-                new += self_weight * buf[(k - s) % ring]
+                term += self_weight * buf[(k - s) % ring]
+            new = term if new is None else new + term
+        if new is None:  # no followers at all
+            new = np.zeros_like(buf[0])
         p = net.schedule.at[k]
         mix = v_diag[p] * buf[(k - s_c) % ring][leaders] + v_off[p] @ buf[(k - d_c) % ring][leaders]
         new[leaders] = (1.0 - b) * buf[k % ring][leaders] + b * mix
-        buf[(k + 1) % ring] = new  # after every read: this row held x(k - max delay)
+        buf[(k + 1) % ring] = new  # after every read: this slot held x(k - max delay)
         recorder.record(k + 1, new)
     return recorder.result()
