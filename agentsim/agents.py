@@ -83,14 +83,6 @@ class Agent:
                 channel.send(message)
 
 
-def _slot_matrix(rows: int, entries: Sequence[tuple[int, int, float]], slots: int) -> sp.csr_array:
-    """Sparse ``(rows, slots)`` matrix from ``(row, slot, weight)`` entries."""
-    if not entries:
-        return sp.csr_array((rows, slots))
-    r, c, v = zip(*entries, strict=True)
-    return sp.csr_array((v, (r, c)), shape=(rows, slots))
-
-
 class FollowerRule:
     """Eq. (1) for every follower, from its inbox:
 
@@ -175,19 +167,11 @@ class LeaderRule:
         self.inboxes = inboxes
         r = self.ids.size
         self.self_weights = np.stack([np.diag(v) for v in leader_weights])[:, :, None]
-        self.mix = [
-            _slot_matrix(
-                r,
-                [
-                    (a, inboxes.slot(int(self.ids[a]), int(self.ids[b])), v[a, b])
-                    for a in range(r)
-                    for b in range(r)
-                    if a != b and v[a, b] != 0
-                ],
-                inboxes.sender.size,
-            )
-            for v in leader_weights
-        ]
+        self.mix = []
+        for v in leader_weights:
+            a, b = np.nonzero(v - np.diag(np.diag(v)))
+            slots = inboxes.slots(self.ids[a], self.ids[b])
+            self.mix.append(sp.csr_array((v[a, b], (a, slots)), shape=(r, inboxes.sender.size)))
 
     def update(self, k: int, history: np.ndarray) -> np.ndarray:
         """``x(k+1)`` of every leader, shape ``(r, dim)``."""

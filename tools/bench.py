@@ -1,0 +1,168 @@
+"""Benchmark: agentsim's des and matrix engines against the naive one-event-per-message design.
+
+Usage::
+
+    .venv/bin/python tools/bench.py                 # 400 and 10,000 agents, then matrix at 100,000
+    .venv/bin/python tools/bench.py --quick         # 400 agents only, fewer iterations
+    .venv/bin/python tools/bench.py --help
+
+For each workload the network and initial values are built once, from
+``scenarios/paper_large.toml`` with the workload's cluster count, seed and
+horizon.  Each implementation then runs in a forked child process (same model,
+a clean heap, its own peak-memory reading); the parent first checks that the
+three trajectories agree, then prints, for each implementation: wall seconds,
+agent-updates per second (``N * iterations / wall``), delivered messages per
+second, the peak resident memory the run added, and the ratios to the naive
+design.  Wall time covers the whole engine call, set-up included.
+
+Targets (the issue's, on a 2-core machine, one core used): des at least 20x
+the naive agent-updates/s at 400 agents and 40x at 10,000; des at least 8 M
+delivered messages/s on both; matrix at least 30 M agent-updates/s at 100,000
+agents.  They are reported as met or not, never asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import os
+import platform
+import resource
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "tools"))
+
+import naive_simpy  # noqa: E402
+
+import agentsim  # noqa: E402
+
+SCENARIO = ROOT / "scenarios" / "paper_large.toml"
+
+
+@dataclass
+class Run:
+    name: str
+    wall: float
+    delivered: int
+    peak_mib: float
+    x: np.ndarray | None
+
+
+def _rss_mib() -> float:
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def _child(conn, model, name: str, keep: bool) -> None:
+    before = _rss_mib()
+    start = time.perf_counter()
+    if name == "naive":
+        x, delivered = naive_simpy.simulate(model)
+    else:
+        result = agentsim.simulate(model, name)
+        x, delivered = result.x, result.messages.get("delivered", 0)
+    wall = time.perf_counter() - start
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 - before
+    conn.send(Run(name, wall, delivered, peak, np.asarray(x) if keep else None))
+    conn.close()
+
+
+def run_isolated(model, name: str, keep: bool = True) -> Run:
+    """Run one implementation in a forked child; return its timing, memory and trajectory."""
+    ctx = mp.get_context("fork")
+    parent, child = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_child, args=(child, model, name, keep))
+    proc.start()
+    child.close()
+    run = parent.recv()
+    proc.join()
+    return run
+
+
+def model_of(clusters: int, iterations: int, seed: int):
+    over = [f"clusters.count={clusters}", f"time.iterations={iterations}", f"seed={seed}"]
+    return agentsim.build_model(agentsim.load_scenario(SCENARIO, over))
+
+
+def workload(clusters: int, iterations: int, seed: int, names: list[str]) -> dict[str, Run]:
+    model = model_of(clusters, iterations, seed)
+    n = model.network.n_agents
+    print(
+        f"\n{n} agents ({clusters} clusters of 80), {iterations} iterations, tau = "
+        f"{model.leader_delay}, tau_a = {model.cluster_delay[0]} iterations, seed {seed}"
+    )
+    runs = {}
+    for name in names:
+        print(f"  running {name} ...", file=sys.stderr, flush=True)
+        runs[name] = run_isolated(model, name)
+    ref = runs[names[0]].x
+    for name in names[1:]:
+        print(f"  max |x_{names[0]} - x_{name}| = {np.abs(ref - runs[name].x).max():.3g}")
+    updates = n * iterations
+    print(f"  {'':8} {'wall s':>8} {'updates/s':>11} {'messages/s':>11} {'peak MiB':>9}  ratios")
+    base = runs.get("naive")
+    for name, r in runs.items():
+        ratio = f"{base.wall / r.wall:6.1f}x naive" if base and name != "naive" else ""
+        msgs = f"{r.delivered / r.wall:11.3g}" if r.delivered else f"{'-':>11}"
+        print(
+            f"  {name:8} {r.wall:8.3f} {updates / r.wall:11.3g} {msgs} {r.peak_mib:9.1f}  {ratio}"
+        )
+    return runs
+
+
+def verdict(label: str, value: float, target: float) -> None:
+    mark = "met" if value >= target else "NOT met"
+    print(f"  {label}: {value:.3g} (target >= {target:g}): {mark}")
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--quick", action="store_true", help="400 agents, 50 iterations only")
+    p.add_argument("--iterations", type=int, default=200, help="horizon of every workload")
+    p.add_argument(
+        "--large-iterations",
+        type=int,
+        default=None,
+        help="horizon of the 10,000-agent workload (default: --iterations; the naive "
+        "design needs about a second per iteration there)",
+    )
+    p.add_argument("--seed", type=int, default=7)
+    args = p.parse_args(argv)
+    print(
+        f"agentsim {agentsim.__version__}, Python {platform.python_version()}, "
+        f"numpy {np.__version__}, {platform.machine()}, {os.cpu_count()} cores "
+        f"(each run uses one), {platform.processor() or platform.platform()}"
+    )
+    three = ["des", "matrix", "naive"]
+    if args.quick:
+        workload(5, 50, args.seed, three)
+        return 0
+    small = workload(5, args.iterations, args.seed, three)
+    large = workload(125, args.large_iterations or args.iterations, args.seed, three)
+    huge = workload(1250, args.iterations, args.seed, ["matrix"])
+    n100k = 1250 * 80
+    print("\ntargets")
+    for label, runs in (("400 agents", small), ("10,000 agents", large)):
+        des, naive = runs["des"], runs["naive"]
+        verdict(
+            f"{label}: des / naive updates per second",
+            naive.wall / des.wall,
+            20 if label == "400 agents" else 40,
+        )
+        verdict(f"{label}: des delivered messages per second", des.delivered / des.wall, 8e6)
+    verdict(
+        "100,000 agents: matrix updates per second",
+        n100k * args.iterations / huge["matrix"].wall,
+        30e6,
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
