@@ -1,0 +1,71 @@
+"""Rerun output: a live and recorded view of a run for the Rerun viewer (rerun-sdk 0.41).
+
+This package is the only place that imports ``rerun``; the command line (and
+``agentsim compare --rrd``) imports it only when asked for ``--rrd``,
+``--spawn`` or ``--connect``.
+
+:class:`RerunSink` streams a run into a :class:`rerun.RecordingStream`.  Every
+row carries two timelines: ``iteration`` (sequence) and ``sim_time``
+(duration, seconds).  Under the sink's entity path ``prefix``:
+
+=================================  ==========================================================
+``scenario``                       the resolved scenario (static text document, JSON)
+``states/leaders``                 one series per leader, named ``agent <id> (cluster <a>)``
+``states/cluster_<a>``             the leader of cluster ``a`` then its followers, ``agent <id>``
+``measures/<m>``                   ``intra``, ``leaders``, ``global`` and ``tolerance``
+``measures/<m>/bound``             the paper's bound on measure ``m``, where it proves one
+``measures/clusters``              per cluster: ``max_{i in a} ||x_i - x_l||``
+``measures/clusters/bound_<a>``    Lemma 1 + Lemma 3 of cluster ``a``, where they apply
+``measures_log10/...``             ``log10`` of every measure and bound (no log axis in 0.41)
+``theory``                         Section III's numbers and every bound's status (document)
+``theory/bounds``                  per bound: where it is plotted, or why the paper proves nothing
+``network/clusters``               every agent as a node (colour = state), follower links ``G_a``
+``network/leaders``                the leaders again, with the leader links ``G_C(k)``
+``events``                         when each cluster, the leaders and the network agree
+=================================  ==========================================================
+
+States (and node colours) are logged at the iterations the run records
+(``[time] record_every``), everything else at every iteration; the bounds and
+the theory at the start, whole.  States of ``dim > 1`` have one entity per
+component (``states/leaders/dim_0``, ...).
+
+Modules: :mod:`~agentsim.rerun_output.recording` (where a recording goes),
+:mod:`~agentsim.rerun_output.sink` (the sink), :mod:`~agentsim.rerun_output.network`
+(the graph), :mod:`~agentsim.rerun_output.bounds` (bounds and theory),
+:mod:`~agentsim.rerun_output.text` (scenario, events),
+:mod:`~agentsim.rerun_output.blueprint` (layout), :mod:`~agentsim.rerun_output.compare`
+(several variants in one recording), :mod:`~agentsim.rerun_output.common`.
+"""
+
+from __future__ import annotations
+
+import rerun as rr  # noqa: F401  (``rerun_output.rr``: the rerun module these functions use)
+
+from agentsim.rerun_output.blueprint import blueprint_container, default_blueprint
+from agentsim.rerun_output.bounds import plotted_bounds
+from agentsim.rerun_output.common import LOG_FLOOR
+from agentsim.rerun_output.compare import comparison_blueprint, variant_recording
+from agentsim.rerun_output.recording import (
+    DEFAULT_URL,
+    SPAWN_PORT,
+    close_recording,
+    open_recording,
+    recording_session,
+)
+from agentsim.rerun_output.sink import FLUSH_SECONDS, RerunSink
+
+__all__ = [
+    "DEFAULT_URL",
+    "FLUSH_SECONDS",
+    "LOG_FLOOR",
+    "SPAWN_PORT",
+    "RerunSink",
+    "blueprint_container",
+    "close_recording",
+    "comparison_blueprint",
+    "default_blueprint",
+    "open_recording",
+    "plotted_bounds",
+    "recording_session",
+    "variant_recording",
+]

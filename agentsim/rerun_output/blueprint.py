@@ -1,0 +1,85 @@
+"""What a recording opens on: the default layout of one run, and the container to combine runs.
+
+Left: the leaders (and, in a second tab, every agent) over time, above one
+plot per cluster.  Right: the measures with their bounds (``log10`` and
+linear, in tabs; the per-cluster series in a third), the network graph, and,
+in tabs, the agreement events, the bounds' log, the theory and the scenario.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import rerun.blueprint as rrb
+
+from agentsim.rerun_output.common import entity
+
+if TYPE_CHECKING:
+    from agentsim.model import Model
+
+__all__ = ["blueprint_container", "default_blueprint"]
+
+
+def _measures(root: str, base: str, name: str, legend) -> rrb.TimeSeriesView:
+    """The measures under ``root/base`` and their bounds, without the per-cluster series."""
+    return rrb.TimeSeriesView(
+        origin=f"{root}/{base}",
+        contents=["+ $origin/**", "- $origin/clusters/**"],
+        name=name,
+        plot_legend=legend,
+    )
+
+
+def blueprint_container(model: Model, prefix: str = "") -> rrb.Container:
+    """The default layout of one run under ``prefix``, as a container to combine with others."""
+    root = entity(prefix)
+    r = model.network.n_clusters
+    everyone = rrb.TimeSeriesView(
+        origin=f"{root}/states",
+        contents=[f"{root}/states/cluster_{a}/**" for a in range(r)],
+        name="every agent",
+        plot_legend=rrb.PlotLegend(visible=False),
+    )
+    corner = rrb.PlotLegend(rrb.Corner2D.RightTop)
+    leaders = rrb.TimeSeriesView(
+        origin=f"{root}/states/leaders", name="leaders", plot_legend=corner
+    )
+    clusters = [
+        rrb.TimeSeriesView(
+            origin=f"{root}/states/cluster_{a}",
+            name=f"cluster {a}",
+            plot_legend=rrb.PlotLegend(visible=False),
+        )
+        for a in range(r)
+    ]
+    below = rrb.Vertical(*clusters) if r <= 3 else rrb.Grid(*clusters, grid_columns=2)
+    measures = rrb.Tabs(
+        _measures(root, "measures_log10", "measures (log10)", corner),
+        _measures(root, "measures", "measures", corner),
+        rrb.TimeSeriesView(
+            origin=f"{root}/measures_log10/clusters",
+            name="per cluster (log10)",
+            plot_legend=corner,
+        ),
+    )
+    right = rrb.Vertical(
+        measures,
+        rrb.GraphView(origin=f"{root}/network", name="network (colour = state)"),
+        rrb.Tabs(
+            rrb.TextLogView(origin=f"{root}/events", name="agreement"),
+            rrb.TextLogView(origin=f"{root}/theory/bounds", name="bounds"),
+            rrb.TextDocumentView(origin=f"{root}/theory", name="theory"),
+            rrb.TextDocumentView(origin=f"{root}/scenario", name="scenario"),
+        ),
+        row_shares=[3, 3, 1],
+    )
+    left = rrb.Vertical(rrb.Tabs(leaders, everyone), below, row_shares=[2, 3])
+    return rrb.Horizontal(left, right, column_shares=[3, 2], name=prefix or None)
+
+
+def default_blueprint(model: Model, prefix: str = "") -> rrb.Blueprint:
+    """What a recording opens on: :func:`blueprint_container` on the ``iteration`` timeline."""
+    return rrb.Blueprint(
+        blueprint_container(model, prefix),
+        rrb.TimePanel(timeline="iteration"),
+    )

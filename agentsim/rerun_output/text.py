@@ -1,0 +1,85 @@
+"""A recording's words: the scenario that produced it, and when the network agreed.
+
+``scenario`` is the resolved scenario as a Markdown document (also a recording
+property, so a file says what produced it); ``events`` has one log entry per
+cluster, one for the leaders and one for the whole network, at the iteration
+from which that group stays within tolerance to the end of the run, or a
+warning at the last iteration when it never does.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import TYPE_CHECKING
+
+import numpy as np
+import rerun as rr
+
+from agentsim import __version__
+from agentsim.metrics import time_to_tolerance
+from agentsim.rerun_output.common import columns, static, time_index
+
+if TYPE_CHECKING:
+    from agentsim.engines.base import Result
+    from agentsim.scenario import Scenario
+
+__all__ = ["agreement_events", "log_events", "log_scenario"]
+
+
+def log_scenario(recording: rr.RecordingStream, root: str, prefix: str, scenario: Scenario) -> None:
+    """Log ``scenario`` as a document under ``root`` and as the property ``agentsim <prefix>``.
+
+    A recording without a prefix (one run) is also named after the scenario.
+    """
+    resolved = json.dumps(scenario.to_dict(), indent=2)
+    text = (
+        f"# {scenario.name}\n\n{scenario.description}\n\n"
+        f"Source `{scenario.source}`, seed {scenario.seed}, agentsim {__version__}.\n\n"
+        f"```json\n{resolved}\n```\n"
+    )
+    static(recording, f"{root}/scenario", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN))
+    recording.send_property(
+        f"agentsim {prefix}".strip(),
+        rr.AnyValues(scenario=resolved, source=str(scenario.source), version=__version__),
+    )
+    if not prefix:
+        recording.send_recording_name(scenario.name)
+
+
+def agreement_events(result: Result) -> list[tuple[int, str, str]]:
+    """``(iteration, text, level)`` per cluster, the leaders and the network, by iteration.
+
+    Per cluster the series is ``result.measures.cluster_intra`` (every
+    iteration, whatever ``record_every`` keeps of the states).
+    """
+    model = result.model
+    tol, last = model.tolerance, model.iterations
+    rows = []
+    per = result.measures.cluster_intra
+    for a in range(model.network.n_clusters):
+        who = f"cluster {a} (leader {model.network.leaders[a]})"
+        rows.append((time_to_tolerance(per[:, a], tol), who, "followers within"))
+    times = result.times()
+    rows.append((times["leaders"], "the leaders", "all pairwise within"))
+    rows.append((times["global"], "the network", "every pair of agents within"))
+    events = []
+    for k, who, what in rows:
+        if k is None:
+            text = f"{who} does not stay within {tol:g} by the end of the run"
+            events.append((last, text, "WARN"))
+        else:
+            text = f"{who} agrees: {what} {tol:g} from iteration {k} ({k * model.dt:g} s) on"
+            events.append((k, text, "INFO"))
+    events.sort(key=lambda e: e[0])
+    return events
+
+
+def log_events(recording: rr.RecordingStream, root: str, result: Result) -> None:
+    """Log :func:`agreement_events` at ``events``, on both timelines at the iteration each names."""
+    events = agreement_events(result)
+    columns(
+        recording,
+        f"{root}/events",
+        time_index(np.array([e[0] for e in events]), result.model.dt),
+        rr.TextLog.columns(text=[e[1] for e in events], level=[e[2] for e in events]),
+    )
