@@ -28,6 +28,11 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+if str(ROOT / "tools") not in sys.path:
+    sys.path.insert(0, str(ROOT / "tools"))
+
+import reproduce_theory  # noqa: E402
+
 from agentsim import load_scenario  # noqa: E402
 from agentsim.sweep import SerialExecutor, SweepResult, execute, fit_line, plan  # noqa: E402
 
@@ -563,6 +568,7 @@ def render() -> str:
     body = [HEADER.rstrip(), "", *summary]
     for lines, _ in sections:
         body += ["", *lines]
+    body += ["", *reproduce_theory.section()]
     return "\n".join(body) + "\n"
 
 
