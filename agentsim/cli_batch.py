@@ -13,20 +13,19 @@ import os
 import sys
 import warnings
 from collections.abc import Callable
-from concurrent.futures import Executor, ProcessPoolExecutor
-from contextlib import AbstractContextManager, nullcontext
 from pathlib import Path
 
 from agentsim import __version__
 from agentsim.compare import compare_lines, record_variants
 from agentsim.engines import ENGINES
 from agentsim.errors import AgentsimError, AssumptionWarning
+from agentsim.executors import ExecutorSpec, open_executor, parse_executor
 from agentsim.expect import check_scenario
 from agentsim.scenario import load_scenario
-from agentsim.sweep import Plan, SerialExecutor, SweepResult, execute, plan
+from agentsim.sweep import Plan, SweepResult, execute, plan
 from agentsim.sweep_output import table_lines, write_sweep
 
-__all__ = ["COMMANDS", "ProgressBar", "add_parsers", "executor_for"]
+__all__ = ["COMMANDS", "ProgressBar", "add_parsers"]
 
 FAILED = 1
 
@@ -53,17 +52,19 @@ class ProgressBar:
         self.stream.flush()
 
 
-def executor_for(jobs: int, runs: int) -> AbstractContextManager[Executor]:
-    """A :class:`SerialExecutor` for one job (or one run), else a local process pool."""
-    workers = min(jobs, runs)
-    if workers <= 1:
-        return nullcontext(SerialExecutor())
-    return ProcessPoolExecutor(max_workers=workers)
-
-
 def _positive(name: str, value: int | None) -> None:
     if value is not None and value < 1:
         raise UsageError(f"{name} must be >= 1, not {value}")
+
+
+def _where(args: argparse.Namespace) -> ExecutorSpec:
+    spec = parse_executor(args.executor)
+    if spec.kind != "local" and args.jobs is not None:
+        raise UsageError(
+            f"--jobs is for local processes; on --executor {spec} the cluster's workers "
+            "set how many runs go at once"
+        )
+    return spec
 
 
 def _plan(args: argparse.Namespace, replicates: int | None) -> Plan:
@@ -73,8 +74,8 @@ def _plan(args: argparse.Namespace, replicates: int | None) -> Plan:
     return plan(scenario, args.vary, replicates, args.engine)
 
 
-def _execute(sweep: Plan, jobs: int | None) -> SweepResult:
-    with executor_for(jobs or os.cpu_count() or 1, len(sweep.runs)) as executor:
+def _execute(sweep: Plan, jobs: int | None, where: ExecutorSpec) -> SweepResult:
+    with open_executor(where, jobs or os.cpu_count() or 1, len(sweep.runs)) as executor:
         result = execute(sweep, executor, ProgressBar())
     for note in result.warnings:
         warnings.warn(note, AssumptionWarning, stacklevel=1)
@@ -82,8 +83,9 @@ def _execute(sweep: Plan, jobs: int | None) -> SweepResult:
 
 
 def _sweep(args: argparse.Namespace) -> int:
+    where = _where(args)
     sweep = _plan(args, args.replicates)
-    result = _execute(sweep, args.jobs)
+    result = _execute(sweep, args.jobs, where)
     for line in table_lines(result):
         print(line)
     if args.out:
@@ -93,9 +95,12 @@ def _sweep(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
+    where = _where(args)
+    if args.rrd and where.kind != "local":
+        raise UsageError(f"--rrd records the variants here, one after another: not on {where}")
     sweep = _plan(args, 1)
     # A recording runs the variants here, one after another; else they run in parallel.
-    result = record_variants(sweep, args.rrd) if args.rrd else _execute(sweep, args.jobs)
+    result = record_variants(sweep, args.rrd) if args.rrd else _execute(sweep, args.jobs, where)
     for line in compare_lines(result):
         print(line)
     if args.rrd:
@@ -143,7 +148,14 @@ def _many(p: argparse.ArgumentParser, spec: str) -> None:
         "--jobs",
         type=int,
         metavar="N",
-        help="runs at once, on local processes (default: all cores)",
+        help="runs at once, on local processes (default: all cores); not with a dask executor",
+    )
+    p.add_argument(
+        "--executor",
+        metavar="SPEC",
+        help="where the runs go: local (default; --jobs processes here) or dask://HOST[:PORT], "
+        "the scheduler of a running Dask cluster (port 8786 if omitted; needs "
+        'pip install -e ".[distributed]"); the results are the same either way',
     )
     _engine(p)
 

@@ -16,6 +16,7 @@ __all__ = [
     "AgentsimError",
     "AssumptionError",
     "AssumptionWarning",
+    "ExecutorError",
     "NetworkError",
     "OutputError",
     "ScenarioError",
@@ -75,6 +76,10 @@ class AssumptionWarning(UserWarning):
 
 class OutputError(AgentsimError):
     """An output file or directory cannot be written."""
+
+
+class ExecutorError(AgentsimError):
+    """Runs cannot be executed where asked: a bad ``--executor``, or a cluster out of reach."""
 
 
 def did_you_mean(word: str, candidates: Iterable[str]) -> str:

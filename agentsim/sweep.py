@@ -315,7 +315,7 @@ def execute(
     }
     total = len(futures)
     done: dict[int, dict[str, Any]] = {}
-    notes: dict[str, None] = {}
+    notes: dict[int, list[str]] = {}
     try:
         for future in as_completed(futures):
             run = futures[future]
@@ -324,7 +324,7 @@ def execute(
                 parts = [f"{k}={v}" for k, v in zip(sweep.keys, run.values, strict=True)]
                 label = ", ".join([*parts, f"seed={run.seed}"])
                 raise SweepError(f"run {run.index} ({label}) failed: {answer['error']}")
-            notes.update(dict.fromkeys(answer["warnings"]))
+            notes[run.index] = answer["warnings"]
             done[run.index] = make_row(run, sweep.keys, answer["outcome"])
             if progress is not None:
                 progress(len(done), total)
@@ -332,7 +332,9 @@ def execute(
         for future in futures:
             future.cancel()
     rows = tuple(done[i] for i in sorted(done))
-    return SweepResult(sweep, rows, tuple(notes))
+    # In run order, not the order runs finished in (that varies from one sweep to the next).
+    ordered = dict.fromkeys(note for i in sorted(notes) for note in notes[i])
+    return SweepResult(sweep, rows, tuple(ordered))
 
 
 def ratio(a: float | None, b: float | None) -> float | None:
