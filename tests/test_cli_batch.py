@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 import pytest
+from conftest import one_line_error
 
 from agentsim.cli import main
 from agentsim.cli_batch import ProgressBar
@@ -33,14 +34,6 @@ def tiny(tmp_path: Path) -> Path:
     path = tmp_path / "tiny.toml"
     path.write_text(TINY)
     return path
-
-
-def one_line_error(capsys, *fragments: str) -> str:
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and err.startswith("agentsim: error: "), err
-    for fragment in fragments:
-        assert fragment in err, err
-    return err
 
 
 def test_sweep_prints_table_and_fit_and_writes_files(tiny, tmp_path, capsys):

@@ -10,6 +10,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
+from conftest import one_line_error
 
 from agentsim import executors
 from agentsim.cli import main
@@ -55,14 +56,6 @@ def scenario(tmp_path: Path) -> Path:
     path = tmp_path / "tiny.toml"
     path.write_text(SCENARIO)
     return path
-
-
-def one_line_error(capsys, *fragments: str) -> str:
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and err.startswith("agentsim: error: "), err
-    for fragment in fragments:
-        assert fragment in err, err
-    return err
 
 
 # --- parsing -------------------------------------------------------------------------------
