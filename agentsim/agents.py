@@ -143,7 +143,7 @@ class LeaderRule:
     ----------
     ids : numpy.ndarray of int, shape (r,)
         The leaders' agent ids, in cluster order.
-    leader_weights : numpy.ndarray, shape (P, r, r)
+    leader_weights : sequence of scipy.sparse arrays, each (r, r)
         The distinct ``V`` matrices.
     graph_at : numpy.ndarray of int, shape (iterations,)
         Which ``V`` iteration ``k`` uses.
@@ -154,7 +154,7 @@ class LeaderRule:
     def __init__(
         self,
         ids: np.ndarray,
-        leader_weights: np.ndarray,
+        leader_weights: Sequence[sp.sparray],
         graph_at: np.ndarray,
         self_delay: int,
         beta: float,
@@ -166,12 +166,14 @@ class LeaderRule:
         self.beta = float(beta)
         self.inboxes = inboxes
         r = self.ids.size
-        self.self_weights = np.stack([np.diag(v) for v in leader_weights])[:, :, None]
+        self.self_weights = [v.diagonal()[:, None] for v in leader_weights]
         self.mix = []
         for v in leader_weights:
-            a, b = np.nonzero(v - np.diag(np.diag(v)))
+            off = sp.coo_array(v - sp.diags_array(v.diagonal()))
+            a, b = off.row[off.data != 0], off.col[off.data != 0]
             slots = inboxes.slots(self.ids[a], self.ids[b])
-            self.mix.append(sp.csr_array((v[a, b], (a, slots)), shape=(r, inboxes.sender.size)))
+            values = off.data[off.data != 0]
+            self.mix.append(sp.csr_array((values, (a, slots)), shape=(r, inboxes.sender.size)))
 
     def update(self, k: int, history: np.ndarray) -> np.ndarray:
         """``x(k+1)`` of every leader, shape ``(r, dim)``."""

@@ -16,10 +16,11 @@ from functools import cached_property
 import networkx as nx
 import numpy as np
 import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
 
-from agentsim.errors import AssumptionError, AssumptionWarning
+from agentsim.errors import AssumptionError, AssumptionWarning, NetworkError
 from agentsim.topology import LeaderSchedule, follower_graph, leader_schedule
-from agentsim.weights import weight_matrix, weight_problems
+from agentsim.weights import RULES, edge_weights, weight_problems
 
 __all__ = ["Network", "build_network", "check_assumptions"]
 
@@ -33,26 +34,33 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 class Network:
     """A clustered network with its consensus weights.
 
+    The graphs are kept as edge arrays and the weights computed from them when
+    asked (both rules depend on degrees only), so a network of a million agents
+    costs arrays, not a million ``networkx`` nodes and dense blocks.
+
     Attributes
     ----------
     sizes : tuple of int
         Agents per cluster, leader included.
-    follower_graphs : tuple of networkx.Graph
-        ``G_a`` on local follower indices ``0..n_a-1`` (follower ``i`` of
-        cluster ``a`` is agent ``leaders[a] + 1 + i``).
-    follower_weights : tuple of numpy.ndarray
-        ``W_a``, shape ``(n_a, n_a)``, indexed like ``follower_graphs``.
+    edges : tuple of numpy.ndarray
+        ``G_a`` of each cluster as an ``(m_a, 2)`` array of local follower
+        indices ``0..n_a-1`` (follower ``i`` of cluster ``a`` is agent
+        ``leaders[a] + 1 + i``), each undirected edge once.
+    follower_rule, leader_rule : str
+        The weight rules (``"metropolis"`` or ``"paper"``).
     schedule : LeaderSchedule
         ``G_C(k)`` for every iteration.
-    leader_weights : numpy.ndarray, shape (P, r, r)
-        ``V`` for each of the schedule's distinct graphs.
+    positions : tuple of (numpy.ndarray or None)
+        Per cluster, the followers' points in the unit square when the graph
+        is geometric, else None.
     """
 
     sizes: tuple[int, ...]
-    follower_graphs: tuple[nx.Graph, ...]
-    follower_weights: tuple[np.ndarray, ...]
+    edges: tuple[np.ndarray, ...]
+    follower_rule: str
     schedule: LeaderSchedule
-    leader_weights: np.ndarray
+    leader_rule: str
+    positions: tuple[np.ndarray | None, ...] = ()
 
     @property
     def n_agents(self) -> int:
@@ -77,29 +85,58 @@ class Network:
         start = int(self.leaders[a])
         return np.arange(start + 1, start + self.sizes[a])
 
+    def follower_graph(self, a: int) -> nx.Graph:
+        """``G_a`` as a ``networkx`` graph on local indices (with ``"pos"`` when geometric)."""
+        g = nx.empty_graph(self.sizes[a] - 1)
+        g.add_edges_from(self.edges[a].tolist())
+        pos = self.positions[a] if self.positions else None
+        if pos is not None:
+            nx.set_node_attributes(g, dict(enumerate(map(tuple, pos.tolist()))), "pos")
+        return g
+
+    def follower_weight(self, a: int) -> np.ndarray:
+        """``W_a``, dense, shape ``(n_a, n_a)``, indexed like :meth:`follower_graph`."""
+        return edge_weights(self.sizes[a] - 1, self.edges[a], self.follower_rule).toarray()
+
+    @cached_property
+    def follower_graphs(self) -> tuple[nx.Graph, ...]:
+        """Every ``G_a`` (see :meth:`follower_graph`); built on first use, for small networks."""
+        return tuple(self.follower_graph(a) for a in range(self.n_clusters))
+
+    @cached_property
+    def follower_weights(self) -> tuple[np.ndarray, ...]:
+        """Every ``W_a`` (see :meth:`follower_weight`); built on first use, for small networks."""
+        return tuple(self.follower_weight(a) for a in range(self.n_clusters))
+
+    @cached_property
+    def leader_matrices(self) -> tuple[sp.csr_array, ...]:
+        """``V`` of each of the schedule's distinct graphs, sparse ``(r, r)``."""
+        r = self.n_clusters
+        return tuple(
+            edge_weights(r, np.array(list(g.edges()), dtype=np.int64), self.leader_rule)
+            for g in self.schedule.graphs
+        )
+
+    @property
+    def leader_weights(self) -> np.ndarray:
+        """``V`` of each distinct leader graph, dense, shape ``(P, r, r)``."""
+        return np.stack([v.toarray() for v in self.leader_matrices])
+
     def follower_edges(self) -> list[tuple[int, int]]:
         """Every edge of every ``G_a``, as agent-id pairs."""
-        out = []
-        for a, g in enumerate(self.follower_graphs):
-            ids = self.followers(a)
-            out.extend((int(ids[i]), int(ids[j])) for i, j in g.edges())
-        return out
+        return [tuple(map(int, e)) for e in self._global_edges().tolist()]
+
+    def _global_edges(self) -> np.ndarray:
+        offsets = self.leaders + 1
+        parts = [e.astype(np.int64) + offsets[a] for a, e in enumerate(self.edges)]
+        return np.concatenate(parts) if parts else np.zeros((0, 2), dtype=np.int64)
 
     def weight_matrix(self) -> sp.csr_array:
         """The ``(N, N)`` follower weights: ``W_a`` blocks, leader rows and columns zero."""
-        rows, cols, vals = [], [], []
-        for a, m in enumerate(self.follower_weights):
-            ids = self.followers(a)
-            i, j = np.nonzero(m)
-            rows.append(ids[i])
-            cols.append(ids[j])
-            vals.append(m[i, j])
-        n = self.n_agents
-        if not rows:
-            return sp.csr_array((n, n))
-        return sp.csr_array(
-            (np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n, n)
-        )
+        w = edge_weights(self.n_agents, self._global_edges(), self.follower_rule)
+        keep = np.ones(self.n_agents)
+        keep[self.leaders] = 0.0  # a leader has no G_a edges: the rule gives it w_ll = 1
+        return (sp.diags_array(keep) @ w).tocsr()
 
 
 def build_network(
@@ -113,7 +150,7 @@ def build_network(
     iterations: int,
     rng: np.random.Generator,
 ) -> Network:
-    """Draw the graphs and compute the weights of a clustered network.
+    """Draw the graphs of a clustered network.
 
     Follower graphs are drawn cluster by cluster, then the leader graphs, all
     from ``rng``.  ``follower_params`` and ``leader_params`` are passed to
@@ -121,29 +158,50 @@ def build_network(
     :func:`~agentsim.topology.leader_schedule`; ``follower_params["edges"]``,
     if present, holds one edge list per cluster.
     """
-    graphs, blocks = [], []
+    if follower_rule not in RULES or leader_rule not in RULES:
+        bad = follower_rule if follower_rule not in RULES else leader_rule
+        raise NetworkError(f"unknown weight rule {bad!r}; valid: {', '.join(RULES)}")
+    edges, positions = [], []
     for a, size in enumerate(sizes):
         params = dict(follower_params)
         if "edges" in params:
             params["edges"] = params["edges"][a]
         g = follower_graph(follower_kind, size - 1, rng, **params)
-        graphs.append(g)
-        blocks.append(weight_matrix(g, follower_rule))
+        edges.append(_frozen(np.array(list(g.edges()), dtype=np.int32).reshape(-1, 2)))
+        pos = nx.get_node_attributes(g, "pos")
+        positions.append(_frozen(np.array([pos[v] for v in range(size - 1)])) if pos else None)
     schedule = leader_schedule(leader_kind, len(sizes), iterations, rng, **leader_params)
-    v = np.stack([weight_matrix(g, leader_rule) for g in schedule.graphs])
-    return Network(tuple(sizes), tuple(graphs), tuple(blocks), schedule, v)
+    return Network(
+        tuple(sizes), tuple(edges), follower_rule, schedule, leader_rule, tuple(positions)
+    )
 
 
-def assumption_problems(network: Network, follower_rule: str, leader_rule: str) -> list[str]:
-    """Every violation of Assumptions 1-3, one message each (empty when none)."""
+def _connected(n: int, edges: np.ndarray) -> bool:
+    if n <= 1:
+        return True
+    adjacency = sp.csr_array((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    return connected_components(adjacency, directed=False)[0] == 1
+
+
+def assumption_problems(
+    network: Network, follower_rule: str | None = None, leader_rule: str | None = None
+) -> list[str]:
+    """Every violation of Assumptions 1-3, one message each (empty when none).
+
+    The rules named in the messages default to the network's own.  Clusters are
+    checked one at a time, so a large network never holds all its ``W_a`` at once.
+    """
+    follower_rule = follower_rule or network.follower_rule
+    leader_rule = leader_rule or network.leader_rule
     problems = []
-    for a, (g, m) in enumerate(zip(network.follower_graphs, network.follower_weights, strict=True)):
+    for a in range(network.n_clusters):
         where = f"cluster {a} (weights = {follower_rule!r})"
-        if g.number_of_nodes() >= 2 and not nx.is_connected(g):
+        if not _connected(network.sizes[a] - 1, network.edges[a]):
             problems.append(f"Assumption 1: {where}: follower graph is not connected")
-        problems.extend(f"Assumption 1: {where}: W_a {p}" for p in weight_problems(m))
+        found = weight_problems(network.follower_weight(a))
+        problems.extend(f"Assumption 1: {where}: W_a {p}" for p in found)
     sched = network.schedule
-    for p, (g, m) in enumerate(zip(sched.graphs, network.leader_weights, strict=True)):
+    for p, (g, m) in enumerate(zip(sched.graphs, network.leader_matrices, strict=True)):
         its = sched.iterations_of(p)
         if its.size == 0:
             continue

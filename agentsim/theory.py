@@ -268,12 +268,12 @@ def condition_text(beta: float, tau: int, rate: float | None, bmax: float, holds
 def _cluster_problem(model: Model, a: int) -> str | None:
     """Why Lemmas 1 and 3 do not apply to cluster ``a`` (None when they do)."""
     net = model.network
-    g, w = net.follower_graphs[a], net.follower_weights[a]
     if net.sizes[a] == 1:
         return f"cluster {a} has no followers"
+    g = net.follower_graph(a)
     if g.number_of_nodes() >= 2 and not nx.is_connected(g):
         return f"cluster {a}: follower graph not connected (Assumption 1)"
-    problems = weight_problems(w)
+    problems = weight_problems(net.follower_weight(a))
     if problems:
         return f"cluster {a}: W_a {problems[0]} (Assumption 1)"
     if model.cluster_delay[a] > 0:
@@ -290,7 +290,7 @@ def _leader_problem(model: Model, used: np.ndarray) -> str | None:
     for p in used:
         if not nx.is_connected(sched.graphs[p]):
             return f"leader graph {sched.labels[p]} not connected (Assumption 3)"
-        problems = weight_problems(model.network.leader_weights[p])
+        problems = weight_problems(model.network.leader_matrices[p])
         if problems:
             return f"leader graph {sched.labels[p]}: V {problems[0]} (Assumption 2)"
     return None
@@ -300,7 +300,9 @@ def analyse(model: Model) -> Theory:
     """Compute Section III's quantities for ``model`` and which results apply to it."""
     net = model.network
     used = np.unique(net.schedule.at)
-    delta = max((second_singular_value(net.leader_weights[p]) for p in used), default=0.0)
+    delta = max(
+        (second_singular_value(net.leader_matrices[p].toarray()) for p in used), default=0.0
+    )
     tau = model.leader_delay
     rate = eta(model.beta, delta, tau)
     holds = rate is not None and rate < 1.0
@@ -335,7 +337,7 @@ def analyse(model: Model) -> Theory:
         beta=model.beta,
         tau=tau,
         followers=followers,
-        sigma=tuple(second_singular_value(w) for w in net.follower_weights),
+        sigma=tuple(second_singular_value(net.follower_weight(a)) for a in range(net.n_clusters)),
         delta_c=delta,
         graphs_used=len(used),
         beta_max=bmax,

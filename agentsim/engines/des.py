@@ -75,7 +75,7 @@ def run(model: Model, sink: Sink | None = None) -> Result:
     followers, rule = _follower_rule(model, inboxes)
     leader_rule = LeaderRule(
         leaders,
-        net.leader_weights,
+        net.leader_matrices,
         net.schedule.at,
         model.leader_self_delay,
         model.beta,

@@ -64,8 +64,8 @@ def run(model: Model, sink: Sink | None = None) -> Result:
     ring = model.max_delay + 1
     buf = [model.initial.astype(float)] * ring  # row k % ring is x(k); x(0) until written
     groups = _follower_groups(model)
-    v_diag = np.stack([np.diag(v) for v in net.leader_weights])[:, :, None]
-    v_off = [sp.csr_array(v - np.diag(np.diag(v))) for v in net.leader_weights]
+    v_diag = [v.diagonal()[:, None] for v in net.leader_matrices]
+    v_off = [(v - sp.diags_array(v.diagonal())).tocsr() for v in net.leader_matrices]
     d_c, s_c = model.leader_delay, model.leader_self_delay
     b = model.beta
 
