@@ -14,6 +14,7 @@ ever linked to) travel on their own channel, with latency ``tau``.
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 import simpy
 
 from agentsim.agents import Agent, FollowerRule, LeaderRule
@@ -26,16 +27,31 @@ from agentsim.sinks import Sink
 __all__ = ["run"]
 
 
-def _wiring(model: Model) -> tuple[list[list[int]], list[dict[int, list[int]]], dict]:
+def _mixing(model: Model) -> tuple[sp.csr_array, np.ndarray]:
+    """The follower weights without their diagonal, rows sorted, and the diagonal.
+
+    Row ``i`` of the first holds ``w_ij`` for the ``G_a`` neighbours ``j`` of follower ``i``.
+    """
+    w = model.network.weight_matrix()
+    diagonal = w.diagonal()
+    off = (w - sp.diags_array(diagonal)).tocsr()
+    off.eliminate_zeros()
+    off.sort_indices()
+    return off, diagonal
+
+
+def _wiring(
+    model: Model, off: sp.csr_array
+) -> tuple[list[list[int]], list[dict[int, list[int]]], dict]:
     """Who listens to whom: inbox senders per agent, receivers per sender per channel."""
     net = model.network
     leaders = net.leaders.tolist()
     union = net.schedule.union()
     senders: list[list[int]] = [[] for _ in range(net.n_agents)]
     cluster_receivers: list[dict[int, list[int]]] = []
-    for a, g in enumerate(net.follower_graphs):
+    for a in range(net.n_clusters):
         ids = net.followers(a).tolist()
-        receivers = {ids[i]: [ids[j] for j in sorted(g.neighbors(i))] for i in range(len(ids))}
+        receivers = {i: off.indices[off.indptr[i] : off.indptr[i + 1]].tolist() for i in ids}
         for i in ids:
             senders[i] = [*receivers[i], leaders[a]]
         receivers[leaders[a]] = ids
@@ -56,7 +72,8 @@ def run(model: Model, sink: Sink | None = None) -> Result:
     recorder = Recorder(model, "des", sink)
     recorder.record(0, model.initial)
 
-    senders, cluster_receivers, leader_receivers = _wiring(model)
+    off, diagonal = _mixing(model)
+    senders, cluster_receivers, leader_receivers = _wiring(model, off)
     inboxes = Inboxes(senders, model.initial)
     by_latency: dict[float, list[int]] = {}
     for a, latency in enumerate(model.cluster_latency):
@@ -72,7 +89,7 @@ def run(model: Model, sink: Sink | None = None) -> Result:
     leader_channel = Channel(
         env, "leaders", model.leader_latency, model.leader_delay, inboxes, leader_receivers
     )
-    followers, rule = _follower_rule(model, inboxes)
+    followers, rule = _follower_rule(model, inboxes, off, diagonal)
     leader_rule = LeaderRule(
         leaders,
         net.leader_matrices,
@@ -114,26 +131,23 @@ def run(model: Model, sink: Sink | None = None) -> Result:
     return recorder.result({"sent": sent, "delivered": delivered, "in_flight": sent - delivered})
 
 
-def _follower_rule(model: Model, inboxes: Inboxes) -> tuple[np.ndarray, FollowerRule]:
+def _follower_rule(
+    model: Model, inboxes: Inboxes, off: sp.csr_array, diagonal: np.ndarray
+) -> tuple[np.ndarray, FollowerRule]:
     """Eq. (1) for every follower of every cluster, over the inbox layout."""
     net = model.network
-    ids, weights, self_weights, self_delays, leader_of = [], [], [], [], []
-    for a, (g, w) in enumerate(zip(net.follower_graphs, net.follower_weights, strict=True)):
-        agents = net.followers(a).tolist()
-        for local, i in enumerate(agents):
-            ids.append(i)
-            weights.append({agents[j]: w[local, j] for j in g.neighbors(local)})
-            self_weights.append(w[local, local])
-            self_delays.append(model.cluster_self_delay[a])
-            leader_of.append(int(net.leaders[a]))
-    ids = np.array(ids, dtype=int)
-    rule = FollowerRule(
-        ids,
-        weights,
-        np.array(self_weights),
-        np.array(self_delays),
-        np.array(leader_of),
-        model.gamma,
-        inboxes,
-    )
+    ids = np.flatnonzero(np.isin(np.arange(net.n_agents), net.leaders, invert=True))
+    weights = [
+        dict(
+            zip(
+                off.indices[off.indptr[i] : off.indptr[i + 1]].tolist(),
+                off.data[off.indptr[i] : off.indptr[i + 1]].tolist(),
+                strict=True,
+            )
+        )
+        for i in ids.tolist()
+    ]
+    self_delays = np.asarray(model.cluster_self_delay)[net.cluster[ids]]
+    leader_of = net.leaders[net.cluster[ids]]
+    rule = FollowerRule(ids, weights, diagonal[ids], self_delays, leader_of, model.gamma, inboxes)
     return ids, rule
