@@ -10,7 +10,8 @@ For each workload the network and initial values are built once, from
 ``scenarios/paper_large.toml`` with the workload's cluster count, seed and
 horizon.  Each implementation then runs in a forked child process (same model,
 a clean heap, its own peak-memory reading); the parent first checks that the
-three trajectories agree, then prints, for each implementation: wall seconds,
+three trajectories agree, then prints, for each implementation (des and matrix:
+the median of ``--repeats`` runs; naive: one run): wall seconds,
 agent-updates per second (``N * iterations / wall``), delivered messages per
 second, the peak resident memory the run added, and the ratios to the naive
 design.  Wall time covers the whole engine call, set-up included.
@@ -90,7 +91,17 @@ def model_of(clusters: int, iterations: int, seed: int):
     return agentsim.build_model(agentsim.load_scenario(SCENARIO, over))
 
 
-def workload(clusters: int, iterations: int, seed: int, names: list[str]) -> dict[str, Run]:
+def median_run(model, name: str, repeats: int) -> Run:
+    """The run with the median wall time of ``repeats`` isolated runs (trajectory of the first)."""
+    runs = [run_isolated(model, name, keep=(i == 0)) for i in range(repeats)]
+    best = sorted(runs, key=lambda r: r.wall)[len(runs) // 2]
+    best.x = runs[0].x
+    return best
+
+
+def workload(
+    clusters: int, iterations: int, seed: int, names: list[str], repeats: int = 1
+) -> dict[str, Run]:
     model = model_of(clusters, iterations, seed)
     n = model.network.n_agents
     print(
@@ -100,7 +111,7 @@ def workload(clusters: int, iterations: int, seed: int, names: list[str]) -> dic
     runs = {}
     for name in names:
         print(f"  running {name} ...", file=sys.stderr, flush=True)
-        runs[name] = run_isolated(model, name)
+        runs[name] = median_run(model, name, 1 if name == "naive" else repeats)
     ref = runs[names[0]].x
     for name in names[1:]:
         print(f"  max |x_{names[0]} - x_{name}| = {np.abs(ref - runs[name].x).max():.3g}")
@@ -133,6 +144,12 @@ def main(argv=None) -> int:
         "design needs about a second per iteration there)",
     )
     p.add_argument("--seed", type=int, default=7)
+    p.add_argument(
+        "--repeats",
+        type=int,
+        default=5,
+        help="runs of des and matrix per workload, the median reported (naive runs once)",
+    )
     args = p.parse_args(argv)
     print(
         f"agentsim {agentsim.__version__}, Python {platform.python_version()}, "
@@ -141,11 +158,11 @@ def main(argv=None) -> int:
     )
     three = ["des", "matrix", "naive"]
     if args.quick:
-        workload(5, 50, args.seed, three)
+        workload(5, 50, args.seed, three, args.repeats)
         return 0
-    small = workload(5, args.iterations, args.seed, three)
-    large = workload(125, args.large_iterations or args.iterations, args.seed, three)
-    huge = workload(1250, args.iterations, args.seed, ["matrix"])
+    small = workload(5, args.iterations, args.seed, three, args.repeats)
+    large = workload(125, args.large_iterations or args.iterations, args.seed, three, args.repeats)
+    huge = workload(1250, args.iterations, args.seed, ["matrix"], args.repeats)
     n100k = 1250 * 80
     print("\ntargets")
     for label, runs in (("400 agents", small), ("10,000 agents", large)):
