@@ -71,40 +71,24 @@ def max_diff(model) -> tuple[float, float]:
     return float(np.abs(des - mat).max()), float(np.abs(des - reference(model)).max())
 
 
+@pytest.mark.parametrize(("paper", "iterations"), [("small", 120), ("large", 60)])
 @pytest.mark.parametrize("self_term", ["delayed", "fresh"])
 @pytest.mark.parametrize("tau", [0, 1, 10, 20])
 @pytest.mark.parametrize("tau_a", [0, 2, 15])
-def test_engines_agree_on_paper_small_network(self_term, tau, tau_a):
+def test_engines_agree_on_the_paper_networks(paper, iterations, self_term, tau, tau_a):
     scenario = load_scenario(
-        SCENARIOS / "paper_small.toml",
+        SCENARIOS / f"paper_{paper}.toml",
         [
             f"algorithm.self_term={self_term}",
             f"leaders.latency={tau}",
             f"clusters.latency={tau_a}",
-            "time.iterations=120",
+            f"time.iterations={iterations}",
         ],
     )
     model = build_model(scenario)
     des, mat = simulate(model, "des"), simulate(model, "matrix")
     assert np.abs(des.x - mat.x).max() <= AGREE
     assert des.times() == mat.times()
-
-
-@pytest.mark.parametrize("self_term", ["delayed", "fresh"])
-@pytest.mark.parametrize("tau", [0, 1, 10, 20])
-@pytest.mark.parametrize("tau_a", [0, 2, 15])
-def test_engines_agree_on_paper_large_network(self_term, tau, tau_a):
-    scenario = load_scenario(
-        SCENARIOS / "paper_large.toml",
-        [
-            f"algorithm.self_term={self_term}",
-            f"leaders.latency={tau}",
-            f"clusters.latency={tau_a}",
-            "time.iterations=60",
-        ],
-    )
-    model = build_model(scenario)
-    assert np.abs(simulate(model, "des").x - simulate(model, "matrix").x).max() <= AGREE
 
 
 @pytest.mark.parametrize(
