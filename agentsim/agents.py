@@ -114,24 +114,24 @@ class FollowerRule:
         inboxes: Inboxes,
     ):
         self.ids = np.asarray(ids, dtype=int)
-        self.self_weights = np.asarray(self_weights, dtype=float)[:, None]
+        gamma = float(gamma)
+        self.self_weights = (1.0 - gamma) * np.asarray(self_weights, dtype=float)[:, None]
         self.self_delays = np.asarray(self_delays, dtype=int)
-        self.gamma = float(gamma)
         self.inboxes = inboxes
+        # One matrix over the inbox slots: (1 - gamma) w_ij on neighbours, gamma on the leader.
         counts = [len(row) for row in weights]
-        rows = np.repeat(np.arange(self.ids.size), counts)
-        slots = inboxes.slots(self.ids[rows], [j for row in weights for j in row])
-        values = [w for row in weights for w in row.values()]
-        self.mix = sp.csr_array((values, (rows, slots)), shape=(self.ids.size, inboxes.sender.size))
-        self.leader_slots = inboxes.slots(self.ids, leaders)
+        f = self.ids.size
+        rows = np.concatenate([np.repeat(np.arange(f), counts), np.arange(f)])
+        senders = [*(j for row in weights for j in row), *np.asarray(leaders).tolist()]
+        slots = inboxes.slots(self.ids[rows], senders)
+        values = [*((1.0 - gamma) * w for row in weights for w in row.values()), *[gamma] * f]
+        self.mix = sp.csr_array((values, (rows, slots)), shape=(f, inboxes.sender.size))
 
     def update(self, k: int, history: np.ndarray) -> np.ndarray:
         """``x(k+1)`` of every follower, shape ``(F, dim)``."""
         ring = history.shape[0]
         own = history[(k - self.self_delays) % ring, self.ids]
-        received = self.inboxes.state
-        mix = self.self_weights * own + self.mix @ received
-        return (1.0 - self.gamma) * mix + self.gamma * received[self.leader_slots]
+        return self.self_weights * own + self.mix @ self.inboxes.state
 
 
 class LeaderRule:

@@ -195,8 +195,10 @@ class Channel:
         return sum(fanout[m.sender] for batch in self._due.values() for m in batch)
 
     def _deliver(self, event: Delivery) -> None:
-        batch = self._due.pop(int(self.env.now))
-        senders, sent, states = zip(*batch, strict=True)
+        arrival = int(self.env.now)
+        batch = self._due.pop(arrival)
+        sent = arrival - self.delay  # batches are keyed by arrival = sent + delay
+        senders, _, states = zip(*batch, strict=True)
         if list(senders) == self._order:
             slots, owner = self._slots, self._owner
         else:
@@ -209,12 +211,11 @@ class Channel:
             route = self._start[index][owner] + np.arange(owner.size) - first[owner]
             slots = self._slots[route]
         total = slots.size
-        sent = np.array(sent, dtype=np.int64)[owner]
         state = np.concatenate(states).reshape(len(batch), -1)[owner]
         inboxes = self.inboxes
-        fresher = sent > inboxes.sent[slots]
+        fresher = inboxes.sent[slots] < sent
         if not fresher.all():
-            slots, sent, state = slots[fresher], sent[fresher], state[fresher]
+            slots, state = slots[fresher], state[fresher]
         inboxes.sent[slots] = sent
         inboxes.state[slots] = state
         self.delivered += total

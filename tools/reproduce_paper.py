@@ -109,6 +109,19 @@ class Check:
     pooled: bool = False
 
 
+def times_row(reading: str, setting: str, rs: list[dict]) -> list[str]:
+    """A table row: reading, setting, verdict, the three times and intra / leaders, over seeds."""
+    return [
+        f"`{reading}`",
+        setting,
+        network(rs[0]),
+        spread([t(r, "intra") for r in rs]),
+        spread([t(r, "leaders") for r in rs]),
+        spread([t(r, "global") for r in rs]),
+        spread([ratio(t(r, "intra"), t(r, "leaders")) for r in rs], ".2f"),
+    ]
+
+
 def by_seed(rows: list[dict]) -> list[list[dict]]:
     seeds = sorted({r["replicate"] for r in rows})
     return [[r for r in rows if r["replicate"] == s] for s in seeds]
@@ -257,18 +270,7 @@ def claim_1b() -> tuple[list[str], dict]:
         for tolerance in (eps, plot):
             rs = pick(result, algorithm__self_term=reading, metrics__tolerance=tolerance)
             per[(reading, tolerance)] = rs
-            ratios = [ratio(t(r, "intra"), t(r, "leaders")) for r in rs]
-            rows.append(
-                [
-                    f"`{reading}`",
-                    f"{tolerance:g}",
-                    network(rs[0]),
-                    spread([t(r, "intra") for r in rs]),
-                    spread([t(r, "leaders") for r in rs]),
-                    spread([t(r, "global") for r in rs]),
-                    spread(ratios, ".2f"),
-                ]
-            )
+            rows.append(times_row(reading, f"{tolerance:g}", rs))
     lines += table(
         [
             "self term",
@@ -435,17 +437,7 @@ def claim_2() -> tuple[list[str], dict]:
     for reading in READINGS:
         for tau_a in values:
             rs = [r for r in per[reading] if r["values"]["clusters.latency"] == tau_a]
-            rows.append(
-                [
-                    f"`{reading}`",
-                    f"{tau_a:g}",
-                    network(rs[0]),
-                    spread([t(r, "intra") for r in rs]),
-                    spread([t(r, "leaders") for r in rs]),
-                    spread([t(r, "global") for r in rs]),
-                    spread([ratio(t(r, "intra"), t(r, "leaders")) for r in rs], ".2f"),
-                ]
-            )
+            rows.append(times_row(reading, f"{tau_a:g}", rs))
 
     def q(g: list[dict], tau_a: float) -> float | None:
         (row,) = [r for r in g if r["values"]["clusters.latency"] == tau_a]
