@@ -8,19 +8,26 @@ message.
 
 from __future__ import annotations
 
+import datetime
 import difflib
-from collections.abc import Iterable
+import math
+import re
+from collections.abc import Iterable, Mapping
 
 __all__ = [
     "MISSING",
     "AgentsimError",
+    "AgentsimWarning",
     "AssumptionError",
     "AssumptionWarning",
     "ExecutorError",
+    "HorizonWarning",
     "NetworkError",
     "OutputError",
+    "ResourceError",
     "ScenarioError",
     "did_you_mean",
+    "toml_value",
 ]
 
 
@@ -58,20 +65,92 @@ class ScenarioError(AgentsimError):
         self.value = value
         self.problem = problem
         where = f"{source}: {key}" if key else str(source)
-        shown = "" if value is MISSING else f" = {value!r}"
+        shown = "" if value is MISSING else f" = {toml_value(value)}"
         super().__init__(f"{where}{shown}: {problem}")
 
 
 class NetworkError(AgentsimError):
-    """A network cannot be built as asked (for example no connected draw)."""
+    """A network cannot be built as asked (for example no connected draw).
+
+    Parameters
+    ----------
+    message : str
+        What went wrong, with the values involved, and what to change.
+    params : tuple of str
+        The graph parameters (undotted, e.g. ``("radius", "max_tries")``) to raise
+        to fix it, the first the one most at fault; empty when none apply.
+    summary : str
+        For a draw that failed: the problem without the values and advice, for
+        :meth:`located`, which then advises raising ``params``.  ``""`` otherwise.
+
+    Attributes
+    ----------
+    section : str
+        ``"clusters"`` or ``"leaders"`` once :func:`agentsim.network.build_network`
+        knows which graph failed, else ``""``; ``values`` then holds the graph's
+        parameters and ``where`` says which graph (``"cluster 2: "``).
+    """
+
+    def __init__(self, message: str, params: tuple[str, ...] = (), summary: str = ""):
+        self.message, self.params, self.summary = message, tuple(params), summary
+        self.section, self.values, self.where = "", {}, ""
+        super().__init__(message)
+
+    def located(self, source: str) -> NetworkError:
+        """This error as one line naming the scenario file and the keys to raise.
+
+        ``"paper_large.toml: clusters.radius = 0.01: cluster 0: no connected
+        geometric graph of 79 nodes in 100 draws (clusters.max_tries = 100);
+        raise clusters.radius or clusters.max_tries"``.
+        """
+        params = [p for p in self.params if p in self.values]
+        if not self.section or not params:
+            where = f"{self.section}: " if self.section else ""
+            return NetworkError(f"{source}: {where}{self.where}{self.message}", self.params)
+        keys = [f"{self.section}.{p}" for p in params]
+        shown = [f"{k} = {toml_value(self.values[p])}" for k, p in zip(keys, params, strict=True)]
+        if not self.summary:
+            return NetworkError(f"{source}: {shown[0]}: {self.where}{self.message}", self.params)
+        also = f" ({', '.join(shown[1:])})" if len(shown) > 1 else ""
+        text = f"{source}: {shown[0]}: {self.where}{self.summary}{also}; raise {' or '.join(keys)}"
+        return NetworkError(text, self.params)
 
 
 class AssumptionError(AgentsimError):
     """The network violates one of the paper's Assumptions 1-3."""
 
 
-class AssumptionWarning(UserWarning):
+class AgentsimWarning(UserWarning):
+    """Base class of every warning agentsim issues on purpose (printed as one line)."""
+
+
+class AssumptionWarning(AgentsimWarning):
     """An assumption violation that the scenario explicitly allows."""
+
+
+class HorizonWarning(AgentsimWarning):
+    """A delay of at least the run's iterations: no message on that channel arrives in time."""
+
+
+class ResourceError(AgentsimError):
+    """A valid scenario whose run would not fit in the memory available.
+
+    Parameters
+    ----------
+    source, key, value : as for :class:`ScenarioError`
+        The key whose value dominates the estimate.
+    problem : str
+        The estimate, the memory available and what to change.
+    needed, available : int
+        Bytes the run would need, and bytes available.
+    """
+
+    def __init__(
+        self, source: str, key: str, value: object, problem: str, needed: int, available: int
+    ):
+        self.source, self.key, self.value, self.problem = source, key, value, problem
+        self.needed, self.available = needed, available
+        super().__init__(f"{source}: {key} = {toml_value(value)}: {problem}")
 
 
 class OutputError(AgentsimError):
@@ -83,12 +162,75 @@ class ExecutorError(AgentsimError):
 
 
 def did_you_mean(word: str, candidates: Iterable[str]) -> str:
-    """Return ``" (did you mean 'x'?)"`` for the closest candidate, or ``""``.
+    """Return `` (did you mean "x"?)`` for the closest candidate, or ``""``.
 
     >>> did_you_mean("latncy", ["latency", "graph"])
-    " (did you mean 'latency'?)"
+    ' (did you mean "latency"?)'
     >>> did_you_mean("zzz", ["latency"])
     ''
     """
     close = difflib.get_close_matches(word, list(candidates), n=1, cutoff=0.6)
-    return f" (did you mean {close[0]!r}?)" if close else ""
+    return f" (did you mean {toml_value(close[0])}?)" if close else ""
+
+
+_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+")
+_ESCAPES = {
+    "\\": "\\\\",
+    '"': '\\"',
+    "\b": "\\b",
+    "\t": "\\t",
+    "\n": "\\n",
+    "\f": "\\f",
+    "\r": "\\r",
+}
+
+
+def _toml_string(text: str) -> str:
+    def escape(ch: str) -> str:
+        if ch in _ESCAPES:
+            return _ESCAPES[ch]
+        return f"\\u{ord(ch):04X}" if ord(ch) < 0x20 or ord(ch) == 0x7F else ch
+
+    return '"' + "".join(map(escape, text)) + '"'
+
+
+def _toml_float(x: float) -> str:
+    if math.isnan(x):
+        return "nan"
+    if math.isinf(x):
+        return "inf" if x > 0 else "-inf"
+    return repr(x)
+
+
+def toml_value(value: object) -> str:
+    """``value`` written as TOML writes it, for messages: ``true``, ``"abc"``, ``[1, 2]``.
+
+    Tables are inline tables; values TOML has no syntax for fall back to ``repr``.
+
+    >>> print(toml_value(True), toml_value("abc"), toml_value([1, 2.5, -math.inf]))
+    true "abc" [1, 2.5, -inf]
+    >>> toml_value({"dist": "uniform", "a b": {}})
+    '{ dist = "uniform", "a b" = {} }'
+    """
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return _toml_float(value)
+    if isinstance(value, str):
+        return _toml_string(value)
+    if isinstance(value, datetime.date | datetime.time):
+        return value.isoformat()
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(map(toml_value, value)) + "]"
+    if isinstance(value, Mapping):
+        if not value:
+            return "{}"
+        items = (f"{_toml_key(str(k))} = {toml_value(v)}" for k, v in value.items())
+        return "{ " + ", ".join(items) + " }"
+    return repr(value)
+
+
+def _toml_key(key: str) -> str:
+    return key if _BARE_KEY.fullmatch(key) else _toml_string(key)

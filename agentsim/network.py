@@ -18,7 +18,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-from agentsim.errors import AssumptionError, AssumptionWarning, NetworkError
+from agentsim.errors import AssumptionError, AssumptionWarning, NetworkError, toml_value
 from agentsim.topology import LeaderSchedule, follower_graph, leader_schedule
 from agentsim.weights import RULES, edge_weights, weight_problems
 
@@ -139,6 +139,11 @@ class Network:
         return (sp.diags_array(keep) @ w).tocsr()
 
 
+def _tag(exc: NetworkError, section: str, values: dict, where: str) -> None:
+    """Tell ``exc`` which scenario table and graph it came from (``NetworkError.located``)."""
+    exc.section, exc.values, exc.where = section, dict(values), where
+
+
 def build_network(
     sizes: Sequence[int],
     follower_kind: str,
@@ -157,20 +162,36 @@ def build_network(
     :func:`~agentsim.topology.follower_graph` and
     :func:`~agentsim.topology.leader_schedule`; ``follower_params["edges"]``,
     if present, holds one edge list per cluster.
+
+    Raises
+    ------
+    NetworkError
+        When a graph cannot be built; its ``section`` (``"clusters"`` or
+        ``"leaders"``), ``values`` and ``where`` say which, for
+        :meth:`~agentsim.errors.NetworkError.located`.
     """
     if follower_rule not in RULES or leader_rule not in RULES:
         bad = follower_rule if follower_rule not in RULES else leader_rule
-        raise NetworkError(f"unknown weight rule {bad!r}; valid: {', '.join(RULES)}")
+        valid = ", ".join(map(toml_value, RULES))
+        raise NetworkError(f"unknown weight rule {toml_value(bad)}; valid: {valid}")
     edges, positions = [], []
     for a, size in enumerate(sizes):
         params = dict(follower_params)
         if "edges" in params:
             params["edges"] = params["edges"][a]
-        g = follower_graph(follower_kind, size - 1, rng, **params)
+        try:
+            g = follower_graph(follower_kind, size - 1, rng, **params)
+        except NetworkError as exc:
+            _tag(exc, "clusters", follower_params, f"cluster {a}: ")
+            raise
         edges.append(_frozen(np.array(list(g.edges()), dtype=np.int32).reshape(-1, 2)))
         pos = nx.get_node_attributes(g, "pos")
         positions.append(_frozen(np.array([pos[v] for v in range(size - 1)])) if pos else None)
-    schedule = leader_schedule(leader_kind, len(sizes), iterations, rng, **leader_params)
+    try:
+        schedule = leader_schedule(leader_kind, len(sizes), iterations, rng, **leader_params)
+    except NetworkError as exc:
+        _tag(exc, "leaders", leader_params, "leader graph: ")
+        raise
     return Network(
         tuple(sizes), tuple(edges), follower_rule, schedule, leader_rule, tuple(positions)
     )
@@ -195,7 +216,7 @@ def assumption_problems(
     leader_rule = leader_rule or network.leader_rule
     problems = []
     for a in range(network.n_clusters):
-        where = f"cluster {a} (weights = {follower_rule!r})"
+        where = f"cluster {a} (weights = {toml_value(follower_rule)})"
         if not _connected(network.sizes[a] - 1, network.edges[a]):
             problems.append(f"Assumption 1: {where}: follower graph is not connected")
         found = weight_problems(network.follower_weight(a))
@@ -209,7 +230,8 @@ def assumption_problems(
         if not nx.is_connected(g):
             problems.append(f"Assumption 3: {where}: not connected")
         problems.extend(
-            f"Assumption 2: {where} (weights = {leader_rule!r}): V {q}" for q in weight_problems(m)
+            f"Assumption 2: {where} (weights = {toml_value(leader_rule)}): V {q}"
+            for q in weight_problems(m)
         )
     return problems
 

@@ -1,27 +1,88 @@
 """``--set KEY=VALUE`` overrides of a scenario's keys, applied before validation.
 
 Schema-agnostic: the caller (:mod:`agentsim.scenario`) passes the tables and
-keys that exist.  Unknown keys are errors with a did-you-mean, like unknown
-keys in a file.
+keys that exist, and which keys exclude which.  Unknown keys are errors with a
+did-you-mean, like unknown keys in a file.
 """
 
 from __future__ import annotations
 
 import copy
 import tomllib
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
-from agentsim.errors import MISSING, ScenarioError
-from agentsim.validate import unknown_key
+from agentsim.errors import MISSING, ScenarioError, did_you_mean
+from agentsim.validate import alternatives, unknown_key
 
-__all__ = ["apply", "split_override"]
+__all__ = ["Excludes", "apply", "graph_excludes", "parse_value", "split_override"]
+
+#: What an override of a dotted ``SECTION.KEY`` drops from the file's own table:
+#: given the key's new value, the other keys of its section that no longer apply.
+Excludes = Mapping[str, Callable[[Any], Iterable[str]]]
+
+#: How a value meant as TOML starts (a number, a string, a list or a table); any
+#: other text that is not TOML, a bare word like ``fresh``, is a plain string.
+_TOML_START = tuple("[{\"'0123456789+-.")
+
+
+def parse_value(text: str, source: str, key: str) -> Any:
+    """The VALUE of ``KEY=VALUE`` read as TOML; a bare word that is not TOML is a string.
+
+    Raises
+    ------
+    ScenarioError
+        When ``text`` is meant as TOML (it starts like a number, a string, a list
+        or a table) but is not valid TOML, or holds more than one value.
+
+    >>> parse_value("[1, 2]", "--set", "k"), parse_value("fresh", "--set", "k")
+    ([1, 2], 'fresh')
+    """
+    try:
+        parsed = tomllib.loads(f"v = {text}")
+    except tomllib.TOMLDecodeError as exc:
+        if not text.startswith(_TOML_START):
+            return text
+        why = str(exc).split(" (at ")[0]
+        problem = f"{text} is not valid TOML ({why}); if it is meant as a string, quote it"
+        raise ScenarioError(source, key, MISSING, problem) from None
+    if len(parsed) != 1:
+        raise ScenarioError(source, key, MISSING, f"{text} is not one TOML value")
+    return parsed["v"]
+
+
+def _check_key(
+    key: str,
+    value: Any,
+    source: str,
+    sections: Mapping[str, Sequence[str]],
+    top_keys: Sequence[str],
+) -> None:
+    """Raise unless ``key`` is one of ``top_keys`` or ``SECTION.KEY`` of ``sections``."""
+    section, *rest = key.split(".")
+    if not rest:
+        if key in sections:
+            problem = f"is a table; set one of its keys, e.g. {key}.{sections[key][0]}=..."
+            raise ScenarioError(source, key, value, problem)
+        if key not in tuple(top_keys):
+            raise unknown_key(source, key, value, tuple(top_keys) + tuple(sections))
+    elif section not in sections:
+        if section in tuple(top_keys):
+            raise ScenarioError(source, key, value, f"{section} is not a table; set {section}=...")
+        hint = did_you_mean(section, sections)
+        problem = f"unknown table {section}; tables are {alternatives(tuple(sections))}{hint}"
+        raise ScenarioError(source, key, value, problem)
+    elif rest[0] not in sections[section]:
+        raise unknown_key(source, f"{section}.{rest[0]}", value, sections[section])
+    elif len(rest) > 1:
+        dotted = f"{section}.{rest[0]}"
+        raise ScenarioError(source, key, value, f"{dotted} is not a table; set {dotted}=...")
 
 
 def split_override(
     text: str, source: str, sections: Mapping[str, Sequence[str]], top_keys: Sequence[str]
 ) -> tuple[str, Any]:
-    """``"KEY=VALUE"`` as ``(key, value)``: VALUE read as TOML, else as a plain string.
+    """``"KEY=VALUE"`` as ``(key, value)``, VALUE read by :func:`parse_value`.
 
     ``key`` must be one of ``top_keys`` or ``SECTION.KEY`` of ``sections``.
 
@@ -30,28 +91,27 @@ def split_override(
     """
     key, sep, raw = text.partition("=")
     key, raw = key.strip(), raw.strip()
-    if not sep or not key:
+    if not sep or not key or not all(key.split(".")):
         raise ScenarioError(source, text, MISSING, "expected KEY=VALUE, e.g. leaders.latency=5")
-    try:
-        parsed = tomllib.loads(f"v = {raw}")
-        value = parsed["v"] if len(parsed) == 1 else raw
-    except tomllib.TOMLDecodeError:
-        value = raw
-    section, _, sub = key.partition(".")
-    if not sub:
-        if key in sections:
-            problem = f"is a table; set one of its keys, e.g. {key}.{sections[key][0]}=..."
-            raise ScenarioError(source, key, value, problem)
-        if key not in tuple(top_keys):
-            raise unknown_key(source, key, value, tuple(top_keys) + tuple(sections))
-    elif section not in sections:
-        raise unknown_key(source, section, value, tuple(sections))
-    elif "." in sub:
-        problem = f"a key is KEY or SECTION.KEY, e.g. {section}.{sections[section][0]}"
-        raise ScenarioError(source, key, value, problem)
-    elif sub not in sections[section]:
-        raise unknown_key(source, key, value, sections[section])
+    value = parse_value(raw, source, key)
+    _check_key(key, value, source, sections, top_keys)
     return key, value
+
+
+def graph_excludes(kinds: Mapping[str, Sequence[str]]) -> Callable[[Any], tuple[str, ...]]:
+    """For a ``graph`` key: the parameters of every graph kind but the new value's.
+
+    >>> graph_excludes({"ring": ("neighbors",), "edges": ("edges",)})("ring")
+    ('edges',)
+    """
+    every = tuple(dict.fromkeys(p for params in kinds.values() for p in params))
+
+    def excluded(graph: Any) -> tuple[str, ...]:
+        if not isinstance(graph, str) or graph not in kinds:
+            return ()
+        return tuple(p for p in every if p not in kinds[graph])
+
+    return excluded
 
 
 def apply(
@@ -60,13 +120,15 @@ def apply(
     source: str,
     sections: Mapping[str, Sequence[str]],
     top_keys: Sequence[str],
-    graph_kinds: Mapping[str, Mapping[str, Sequence[str]]],
+    excludes: Excludes,
 ) -> tuple[dict, frozenset[str]]:
     """A deep copy of ``data`` with ``overrides`` applied, and the dotted keys they set.
 
-    When an override changes the ``graph`` of a section of ``graph_kinds``, the
-    parameters of other graph kinds that came from ``data`` are dropped, so
-    ``--set clusters.graph=complete`` works on a file that sets ``neighbors``.
+    When an override sets a key of ``excludes``, the keys of its section that it
+    excludes are dropped if they came from ``data`` (an override that sets them
+    too keeps them, so validation can say the two conflict).  So
+    ``--set clusters.graph=complete`` works on a file that sets ``neighbors``, and
+    ``--set clusters.size=5`` on one that gives ``sizes``.
     """
     out = {k: copy.deepcopy(dict(v) if isinstance(v, Mapping) else v) for k, v in data.items()}
     done: set[str] = set()
@@ -81,11 +143,11 @@ def apply(
         else:
             out[key] = value
         done.add(key)
-    for section, kinds in graph_kinds.items():
+    for key in sorted(done & set(excludes)):
+        section, _, sub = key.partition(".")
         table = out.get(section)
-        graph = table.get("graph") if isinstance(table, dict) else None
-        if f"{section}.graph" in done and isinstance(graph, str) and graph in kinds:
-            for param in {p for params in kinds.values() for p in params}:
-                if param not in kinds[graph] and f"{section}.{param}" not in done:
-                    table.pop(param, None)
+        if isinstance(table, dict):
+            for other in excludes[key](table.get(sub)):
+                if f"{section}.{other}" not in done:
+                    table.pop(other, None)
     return out, frozenset(done)

@@ -9,6 +9,8 @@ naming the file, the dotted key, the bad value and what would be valid.
 
 from __future__ import annotations
 
+import copy
+import math
 import os
 import tomllib
 from collections.abc import Mapping, Sequence
@@ -16,9 +18,10 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from agentsim import overrides as overrides_module
-from agentsim.errors import MISSING, ScenarioError
+from agentsim.errors import MISSING, ScenarioError, toml_value
 from agentsim.metrics import MEASURES
-from agentsim.topology import STATIC_LEADER_GRAPHS
+from agentsim.overrides import graph_excludes
+from agentsim.topology import MAX_TRIES, STATIC_LEADER_GRAPHS, max_ring_neighbors
 from agentsim.validate import (
     Context,
     Edges,
@@ -27,7 +30,7 @@ from agentsim.validate import (
     is_seq,
     kind_of,
 )
-from agentsim.vary import parse_vary
+from agentsim.vary import Vary, parse_vary
 from agentsim.verdict import OSCILLATIONS, STATES
 from agentsim.weights import RULES
 
@@ -42,6 +45,7 @@ __all__ = [
     "SweepSpec",
     "TimeSpec",
     "apply_overrides",
+    "check_vary",
     "load_scenario",
     "parse_scenario",
 ]
@@ -87,7 +91,29 @@ SECTIONS = {
 #: ``[expect]`` keys that are checked on a sweep, so need a ``[sweep]`` table.
 SWEEP_EXPECT = ("sweep_consensus", "slope_min", "slope_max", "r2_min")
 TOP_KEYS = ("name", "description", "seed", "allow_assumption_violations")
-_GRAPH_KINDS = {"clusters": CLUSTER_GRAPHS, "leaders": LEADER_GRAPHS}
+#: Keys that take integers only (a ``--vary`` range must give them integers).
+INTEGER_KEYS = (
+    *("seed", "time.iterations", "time.record_every", "initial.dim", "clusters.count"),
+    *("clusters.size", "clusters.neighbors", "clusters.max_tries", "leaders.period"),
+    *("leaders.max_tries", "sweep.replicates"),
+)
+
+
+def _dropping(*keys: str):
+    return lambda _value: keys
+
+
+#: Keys that exclude others of their table: an override of one drops the others
+#: from the file's own table (see :func:`agentsim.overrides.apply`).
+EXCLUDES = {
+    "clusters.graph": graph_excludes(CLUSTER_GRAPHS),
+    "leaders.graph": graph_excludes(LEADER_GRAPHS),
+    "clusters.size": _dropping("sizes"),
+    "clusters.sizes": _dropping("size", "count"),  # the sizes say how many clusters
+    "initial.values": _dropping("low", "high"),
+    "initial.low": _dropping("values"),
+    "initial.high": _dropping("values"),
+}
 
 
 @dataclass(frozen=True, slots=True)
@@ -224,7 +250,12 @@ class ExpectSpec:
 
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Scenario:
-    """A validated scenario.  ``source`` (file path) does not take part in ``==``."""
+    """A validated scenario.
+
+    ``source`` (file path), ``raw`` (the data it was parsed from, before
+    overrides; None when built directly) and ``overrides`` (the ``--set``
+    strings applied to ``raw``) do not take part in ``==``.
+    """
 
     name: str
     description: str = ""
@@ -239,11 +270,25 @@ class Scenario:
     sweep: SweepSpec | None = None
     expect: ExpectSpec = field(default_factory=ExpectSpec)
     source: str = field(default="<scenario>", compare=False)
+    raw: Mapping | None = field(default=None, compare=False, repr=False)
+    overrides: tuple[str, ...] = field(default=(), compare=False, repr=False)
 
     @property
     def n_agents(self) -> int:
         """Total number of agents ``N`` (leaders included)."""
         return sum(self.clusters.sizes)
+
+    def origin(self, key: str) -> str:
+        """Where the value of dotted ``key`` came from: ``"--set"``, or the file.
+
+        >>> parse_scenario({"name": "a", "clusters": {"count": 1, "size": 2}}, "a.toml",
+        ...                ["leaders.latency=3"]).origin("leaders.latency[0]")
+        '--set'
+        """
+        bare = key.split("[")[0]
+        if any(text.partition("=")[0].strip() == bare for text in self.overrides):
+            return "--set"
+        return self.source
 
     def to_dict(self) -> dict[str, Any]:
         """The fully resolved scenario as plain JSON-serialisable data (no ``source``)."""
@@ -302,11 +347,11 @@ def _clusters(ctx: Context, t: Table) -> ClustersSpec:
         sizes = tuple(
             ctx.integer(f"clusters.sizes[{a}]", s, *at_least_1) for a, s in enumerate(sizes)
         )
-        count = t.integer("count", len(sizes), *at_least_1)
+        count = t.integer("count", len(sizes), *_COUNT)
         if count != len(sizes):
             ctx.fail("clusters.sizes", list(sizes), f"must have clusters.count = {count} entries")
     elif size is not MISSING:
-        count = t.integer("count", MISSING, *at_least_1)
+        count = t.integer("count", MISSING, *_COUNT)
         sizes = (t.integer("size", MISSING, *at_least_1),) * count
     else:
         ctx.fail(
@@ -331,18 +376,44 @@ def _clusters(ctx: Context, t: Table) -> ClustersSpec:
             for a in range(count)
         )
     p_default = MISSING if graph == "erdos_renyi" else None
+    neighbors = t.integer("neighbors", 2, lambda n: n >= 2 and n % 2 == 0, ">= 2 and even")
+    if graph == "ring":
+        _check_ring(ctx, neighbors, sizes)
     return ClustersSpec(
         count=count,
         sizes=sizes,
         graph=graph,
-        neighbors=t.integer("neighbors", 2, lambda n: n >= 2 and n % 2 == 0, ">= 2 and even"),
+        neighbors=neighbors,
         radius=t.number("radius", 0.3, lambda x: x > 0, "> 0"),
         p=t.number("p", p_default, lambda x: 0 < x <= 1, "in (0, 1]"),
-        max_tries=t.integer("max_tries", 100, *at_least_1),
+        max_tries=t.integer("max_tries", 100, *_TRIES),
         edges=edges,
         weights=t.choice("weights", "metropolis", WEIGHTS),
         latency=t.latency(count),
     )
+
+
+#: The most clusters a scenario may have (its sizes are held one per cluster
+#: before any memory estimate can refuse a run too large).
+MAX_CLUSTERS = 1_000_000
+_COUNT = (lambda n: 1 <= n <= MAX_CLUSTERS), f"in 1..{MAX_CLUSTERS}"
+
+#: ``max_tries`` of a random graph: at least one draw, at most :data:`MAX_TRIES`.
+_TRIES = (lambda n: 1 <= n <= MAX_TRIES), f"in 1..{MAX_TRIES}"
+
+
+def _check_ring(ctx: Context, neighbors: int, sizes: Sequence[int]) -> None:
+    """``clusters.neighbors`` must fit the ring of the smallest cluster."""
+    smallest = min(sizes)
+    most = max_ring_neighbors(smallest - 1)
+    if neighbors > most:
+        a = sizes.index(smallest)
+        ctx.fail(
+            "clusters.neighbors",
+            neighbors,
+            f"is too many for the smallest cluster, cluster {a} with {smallest - 1} followers: "
+            f"its ring allows at most {most} (the largest even value below the followers)",
+        )
 
 
 def _leaders(ctx: Context, t: Table, count: int) -> LeadersSpec:
@@ -370,7 +441,7 @@ def _leaders(ctx: Context, t: Table, count: int) -> LeadersSpec:
         graphs=graphs,
         period=t.integer("period", 1, lambda n: n >= 1, ">= 1 (iterations)"),
         p=t.number("p", 0.5, lambda x: 0 < x <= 1, "in (0, 1]"),
-        max_tries=t.integer("max_tries", 100, lambda n: n >= 1, ">= 1"),
+        max_tries=t.integer("max_tries", 100, *_TRIES),
         weights=t.choice("weights", "metropolis", WEIGHTS),
         latency=t.latency(None),
     )
@@ -381,9 +452,18 @@ def _initial(ctx: Context, t: Table, n_agents: int) -> InitialSpec:
     if values is MISSING:
         low = t.number("low", -4.0, bool, "")
         high = t.number("high", 4.0, bool, "")
+        raw_high = t.get("high", high)
         if not low < high:
-            raw_high = t.get("high", high)
-            ctx.fail("initial.high", raw_high, f"must be greater than initial.low = {low}")
+            ctx.fail(
+                "initial.high", raw_high, f"must be greater than initial.low = {toml_value(low)}"
+            )
+        if not math.isfinite(high - low):
+            ctx.fail(
+                "initial.high",
+                raw_high,
+                f"the range initial.high - initial.low (initial.low = {toml_value(low)}) "
+                "must be finite, at most 1.8e308",
+            )
         return InitialSpec(low, high, t.integer("dim", 1, lambda n: n >= 1, ">= 1"))
     for k in ("low", "high"):
         if k in t.data:
@@ -426,6 +506,7 @@ def _sweep(ctx: Context, t: Table, present: bool) -> SweepSpec | None:
             overrides_module.split_override(
                 f"{vary.key}={vary.texts[0]}", ctx.source, SECTIONS, TOP_KEYS
             )
+            check_vary(vary, ctx.source)
         except ScenarioError as exc:
             ctx.fail(f"sweep.vary[{i}]", text, f"{exc.key}: {exc.problem}")
     return SweepSpec(
@@ -461,17 +542,44 @@ def _expect(ctx: Context, t: Table, sweep: bool) -> ExpectSpec:
     for low in lows:
         high = low[: -len("_min")] + "_max"
         if high in given and given[low] > given[high]:
-            ctx.fail(t.key(low), given[low], f"must not exceed {t.key(high)} = {given[high]}")
+            ctx.fail(
+                t.key(low), given[low], f"must not exceed {t.key(high)} = {toml_value(given[high])}"
+            )
     return ExpectSpec(tuple(checks))
+
+
+def check_vary(vary: Vary, source: str = "--vary") -> None:
+    """Refuse a ``--vary`` range that gives floats to a key of :data:`INTEGER_KEYS`.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the key, the range and a float it gives (even an integral one,
+        like the ``2.0`` of ``2.0:4.0``: an integer key never gets a float).
+    """
+    floats = [v for v in vary.values if isinstance(v, float)]
+    if not vary.range or vary.key not in INTEGER_KEYS or not floats:
+        return
+    odd = [v for v in floats if not v.is_integer()]
+    gives = f"gives {toml_value(odd[0])}" if odd else f"gives floats ({toml_value(floats[0])}, ...)"
+    raise ScenarioError(
+        source,
+        vary.key,
+        MISSING,
+        f"takes integers, but the range {vary.range} {gives}; "
+        "give START, STOP and STEP as integers",
+    )
 
 
 def apply_overrides(data: dict, overrides: Sequence[str], source: str = "--set") -> dict:
     """Return a new nested dict: ``data`` with each ``"dotted.key=value"`` applied.
 
-    The value is read as a TOML value, or else as a plain string.  When an override
-    changes a ``graph``, parameters from ``data`` that do not apply to it are dropped.
+    The value is read as a TOML value (a bare word that is not one is a plain
+    string).  An override of a key of :data:`EXCLUDES` drops the keys it excludes
+    that came from ``data``: a new ``graph`` drops the parameters of other graph
+    kinds, ``size`` drops ``sizes`` (and back), ``values`` drops ``low`` and ``high``.
     """
-    return overrides_module.apply(data, overrides, source, SECTIONS, TOP_KEYS, _GRAPH_KINDS)[0]
+    return overrides_module.apply(data, overrides, source, SECTIONS, TOP_KEYS, EXCLUDES)[0]
 
 
 def parse_scenario(
@@ -501,8 +609,9 @@ def parse_scenario(
     """
     if not isinstance(data, Mapping):
         raise ScenarioError(source, "", data, "a scenario must be a table of keys")
+    raw = copy.deepcopy(dict(data))
     data, overridden = overrides_module.apply(
-        data, overrides, "--set", SECTIONS, TOP_KEYS, _GRAPH_KINDS
+        data, overrides, "--set", SECTIONS, TOP_KEYS, EXCLUDES
     )
     ctx = Context(source, overridden)
     top = Table(ctx, "", data, TOP_KEYS + tuple(SECTIONS))
@@ -542,15 +651,20 @@ def parse_scenario(
         sweep=(sweep := _sweep(ctx, tables["sweep"], "sweep" in data)),
         expect=_expect(ctx, tables["expect"], sweep is not None),
         source=source,
+        raw=raw,
+        overrides=tuple(overrides),
     )
 
 
 def load_scenario(path: str | os.PathLike, overrides: Sequence[str] = ()) -> Scenario:
-    """Read the TOML scenario file at ``path`` and validate it (see :func:`parse_scenario`)."""
+    """Read the TOML scenario file at ``path`` and validate it (see :func:`parse_scenario`).
+
+    The file is UTF-8, with or without a byte order mark.
+    """
     source = str(os.fspath(path))
     try:
         with open(path, "rb") as f:
-            data = tomllib.load(f)
+            data = tomllib.loads(f.read().decode("utf-8-sig"))
     except FileNotFoundError:
         raise ScenarioError(source, "", MISSING, "no such scenario file") from None
     except OSError as e:

@@ -5,7 +5,7 @@ parsed there, so a bad ``--vary`` fails before anything runs) and executed by
 any :class:`concurrent.futures.Executor` (:func:`execute`): local processes, the
 :class:`SerialExecutor` here, or a distributed executor, without change.  What
 is submitted is the module-level :func:`run_one` with plain data (the scenario
-as a dict, its overrides, the engine) and what comes back is plain data, so
+file's own data, the run's overrides, the engine) and what comes back is plain data, so
 every executor can pickle both.
 
 Results are sorted by run index, and nothing in them depends on the executor,
@@ -34,10 +34,10 @@ import numpy as np
 
 from agentsim.engines import ENGINES, simulate
 from agentsim.engines.base import Result
-from agentsim.errors import MISSING, AgentsimError, AssumptionWarning, ScenarioError
+from agentsim.errors import MISSING, AgentsimError, AgentsimWarning, ScenarioError
 from agentsim.metrics import MEASURES
 from agentsim.model import build_model
-from agentsim.scenario import Scenario, parse_scenario
+from agentsim.scenario import Scenario, check_vary, parse_scenario
 from agentsim.vary import Vary, parse_vary, product
 from agentsim.verdict import judge
 
@@ -56,6 +56,7 @@ __all__ = [
     "ratio",
     "replicate_seeds",
     "run_one",
+    "warning_line",
 ]
 
 
@@ -99,7 +100,13 @@ class RunSpec:
 
 @dataclass(frozen=True)
 class Plan:
-    """Every run of a sweep, validated.  ``data`` is the base scenario's ``to_dict()``."""
+    """Every run of a sweep, validated.
+
+    ``data`` is the data the base scenario was parsed from, before overrides
+    (``Scenario.raw``): each run's ``overrides`` start with the scenario's own,
+    so a run is ``parse_scenario(data, source, run.overrides)``.  The resolved
+    base scenario is ``scenario.to_dict()``.
+    """
 
     scenario: Scenario
     varies: tuple[Vary, ...]
@@ -113,6 +120,13 @@ class Plan:
         return tuple(v.key for v in self.varies)
 
 
+def _base(scenario: Scenario) -> tuple[dict, tuple[str, ...]]:
+    """The data a scenario was parsed from and its overrides (its ``to_dict()`` if built)."""
+    if scenario.raw is None:
+        return scenario.to_dict(), ()
+    return scenario.raw, scenario.overrides
+
+
 def plan(
     scenario: Scenario,
     vary: Sequence[str | Vary] = (),
@@ -123,7 +137,10 @@ def plan(
     """Plan the sweep of ``scenario`` over ``vary`` (``"KEY=SPEC"`` strings).
 
     Without ``vary``, the scenario's ``[sweep]`` table says what to vary, and its
-    ``replicates`` is the default.  ``overrides`` (``--set``) apply to every run.
+    ``replicates`` is the default.  Every run varies the file's own table: its
+    overrides are the scenario's own (those it was loaded with), then
+    ``overrides`` (``--set``), then the varied keys, so ``--vary`` takes every key
+    ``--set`` takes, however the file is written.
 
     Raises
     ------
@@ -139,6 +156,8 @@ def plan(
             )
         vary = [parse_vary(text, scenario.source) for text in spec.vary]
     varies = tuple(v if isinstance(v, Vary) else parse_vary(v) for v in vary)
+    for v in varies:
+        check_vary(v)
     n = replicates if replicates is not None else (spec.replicates if spec else 1)
     if n < 1:
         raise ScenarioError("--replicates", "", n, "must be >= 1")
@@ -147,7 +166,7 @@ def plan(
     keys = [v.key for v in varies]
     if "seed" in keys and n > 1:
         raise ScenarioError("--vary", "seed", MISSING, "vary the seed or give replicates, not both")
-    data = scenario.to_dict()
+    data, own = _base(scenario)
     seeds = replicate_seeds(scenario.seed, n)
     runs = []
     for values, sets in product(varies):
@@ -156,7 +175,7 @@ def plan(
                 seed, fixed = values[keys.index("seed")], ()
             else:
                 fixed = (f"seed={seed}",)
-            run = RunSpec(len(runs), values, r, seed, (*overrides, *sets, *fixed))
+            run = RunSpec(len(runs), values, r, seed, (*own, *overrides, *sets, *fixed))
             try:
                 parse_scenario(data, scenario.source, run.overrides)
             except ScenarioError as exc:
@@ -202,17 +221,35 @@ def run_one(data: dict, source: str, overrides: Sequence[str], engine: str) -> d
 
     Module-level, plain data in and out, so any executor can ship it.  Returns
     ``{"outcome": ..., "warnings": [...]}`` or ``{"error": message}``: exceptions
-    are not raised across the executor, where they might not unpickle.
+    are not raised across the executor, where they might not unpickle.  The
+    warnings are every warning the run raised, once each, one line each (see
+    :func:`warning_line`).
     """
     with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", AssumptionWarning)
+        warnings.simplefilter("always")
         try:
             scenario = parse_scenario(data, source, overrides)
             result = simulate(build_model(scenario), engine)
         except AgentsimError as exc:
             return {"error": str(exc)}
-    notes = [str(w.message) for w in caught if issubclass(w.category, AssumptionWarning)]
+    notes = list(dict.fromkeys(warning_line(w) for w in caught))
     return {"outcome": outcome(result), "warnings": notes}
+
+
+def warning_line(caught: warnings.WarningMessage) -> str:
+    """One line for a warning: agentsim's own (an :class:`AgentsimWarning`, such as an
+    :class:`AssumptionWarning`) as its message, any other as ``Category: message``.
+
+    >>> with warnings.catch_warnings(record=True) as w:
+    ...     warnings.simplefilter("always")
+    ...     warnings.warn("overflow encountered in subtract", RuntimeWarning)
+    >>> warning_line(w[0])
+    'RuntimeWarning: overflow encountered in subtract'
+    """
+    text = " ".join(str(caught.message).split())
+    if issubclass(caught.category, AgentsimWarning):
+        return text
+    return f"{caught.category.__name__}: {text}"
 
 
 @dataclass(frozen=True, slots=True)

@@ -15,9 +15,10 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 
-from agentsim.errors import NetworkError
+from agentsim.errors import NetworkError, toml_value
 
 __all__ = [
+    "MAX_TRIES",
     "LeaderSchedule",
     "complete_graph",
     "edges_graph",
@@ -25,6 +26,7 @@ __all__ = [
     "follower_graph",
     "geometric_graph",
     "leader_schedule",
+    "max_ring_neighbors",
     "path_graph",
     "ring_graph",
     "star_graph",
@@ -33,21 +35,46 @@ __all__ = [
 
 STATIC_LEADER_GRAPHS = ("path", "ring", "complete", "star")
 
+#: The most draws a random graph may take to come out connected: a scenario's
+#: ``max_tries`` above this is an error, so that every run ends.
+MAX_TRIES = 10_000
+
+
+def max_ring_neighbors(n: int) -> int:
+    """The largest even ``neighbors`` a ring of ``n`` nodes allows: each node has ``n - 1`` others.
+
+    At least 2, so that rings of 0, 1 or 2 nodes (a point, a single edge) keep the default.
+
+    >>> [max_ring_neighbors(n) for n in (0, 2, 3, 4, 5, 6, 7)]
+    [2, 2, 2, 2, 4, 4, 6]
+    """
+    return max(2, (n - 1) // 2 * 2)
+
 
 def ring_graph(n: int, neighbors: int = 2) -> nx.Graph:
     """Ring in which every node is linked to its ``neighbors`` nearest nodes.
 
-    ``neighbors / 2`` on each side (the paper's Section IV-A uses 2).  When
-    ``neighbors >= n - 1`` every node is linked to every other one.
+    ``neighbors / 2`` on each side (the paper's Section IV-A uses 2).  ``neighbors``
+    must be even, at least 2 and at most :func:`max_ring_neighbors` (``n - 1``, or
+    ``n - 2`` for even ``n``; ``n - 1`` when odd links every node to every other).
 
     >>> sorted(ring_graph(5).edges())
     [(0, 1), (0, 4), (1, 2), (2, 3), (3, 4)]
+
+    Raises
+    ------
+    NetworkError
+        When ``neighbors`` is odd, below 2 or above :func:`max_ring_neighbors`.
     """
     if neighbors < 2 or neighbors % 2:
-        raise NetworkError(f"ring neighbors must be even and >= 2, got {neighbors!r}")
+        raise NetworkError(f"ring neighbors must be even and >= 2, got {toml_value(neighbors)}")
+    if neighbors > max_ring_neighbors(n):
+        raise NetworkError(
+            f"a ring of {n} nodes allows at most {max_ring_neighbors(n)} neighbors "
+            f"(each has {max(n - 1, 0)} others), got {toml_value(neighbors)}",
+            ("neighbors",),
+        )
     g = nx.empty_graph(n)
-    if n <= 1:
-        return g
     for offset in range(1, min(neighbors // 2, n // 2) + 1):
         g.add_edges_from((i, (i + offset) % n) for i in range(n) if (i + offset) % n != i)
     return g
@@ -79,7 +106,10 @@ def edges_graph(n: int, edges: Iterable[Sequence[int]]) -> nx.Graph:
     g = nx.empty_graph(n)
     for i, j in edges:
         if not (0 <= i < n and 0 <= j < n) or i == j:
-            raise NetworkError(f"edge {[i, j]!r} is not a pair of distinct nodes in 0..{n - 1}")
+            raise NetworkError(
+                f"edge {toml_value([i, j])} is not a pair of distinct nodes in 0..{n - 1}",
+                ("edges",),
+            )
         g.add_edge(i, j)
     return g
 
@@ -108,8 +138,10 @@ def geometric_graph(
             nx.set_node_attributes(g, {k: tuple(p) for k, p in enumerate(pos.tolist())}, "pos")
             return g
     raise NetworkError(
-        f"no connected geometric graph of {n} nodes with radius {radius!r} in {max_tries} "
-        "draws; raise the radius or max_tries"
+        f"no connected geometric graph of {n} nodes with radius {toml_value(radius)} "
+        f"in {max_tries} draws; raise the radius or max_tries",
+        ("radius", "max_tries"),
+        f"no connected geometric graph of {n} nodes in {max_tries} draws",
     )
 
 
@@ -128,8 +160,10 @@ def erdos_renyi_graph(n: int, p: float, rng: np.random.Generator, max_tries: int
         if n <= 1 or nx.is_connected(g):
             return g
     raise NetworkError(
-        f"no connected Erdos-Renyi graph of {n} nodes with p = {p!r} in {max_tries} draws; "
-        "raise p or max_tries"
+        f"no connected Erdos-Renyi graph of {n} nodes with p = {toml_value(p)} "
+        f"in {max_tries} draws; raise p or max_tries",
+        ("p", "max_tries"),
+        f"no connected Erdos-Renyi graph of {n} nodes in {max_tries} draws",
     )
 
 
@@ -142,7 +176,8 @@ def static_graph(kind: str, n: int) -> nx.Graph:
         "star": star_graph,
     }
     if kind not in builders:
-        raise NetworkError(f"unknown graph {kind!r}; valid: {', '.join(builders)}")
+        valid = ", ".join(map(toml_value, builders))
+        raise NetworkError(f"unknown graph {toml_value(kind)}; valid: {valid}")
     return builders[kind](n)
 
 
@@ -177,9 +212,9 @@ def follower_graph(
         return edges_graph(n, edges)
     if kind in ("complete", "path"):
         return static_graph(kind, n)
+    kinds = ("ring", "geometric", "complete", "path", "erdos_renyi", "edges")
     raise NetworkError(
-        f"unknown follower graph {kind!r}; valid: ring, geometric, complete, path, "
-        "erdos_renyi, edges"
+        f"unknown follower graph {toml_value(kind)}; valid: {', '.join(map(toml_value, kinds))}"
     )
 
 
@@ -194,7 +229,7 @@ class LeaderSchedule:
     at : numpy.ndarray of int, shape (iterations,)
         ``graphs[at[k]]`` is the leader graph used by the update at iteration ``k``.
     labels : tuple of str
-        A short description of each graph, for messages (``"graphs[1] = 'path'"``).
+        A short description of each graph, for messages (``'graphs[1] = "path"'``).
     """
 
     graphs: tuple[nx.Graph, ...]
@@ -241,21 +276,25 @@ def leader_schedule(
 
     >>> s = leader_schedule("switching", 3, 5, None, graphs=["path", "complete"], period=2)
     >>> s.at.tolist(), s.labels
-    ([0, 0, 1, 1, 0], ("graphs[0] = 'path'", "graphs[1] = 'complete'"))
+    ([0, 0, 1, 1, 0], ('graphs[0] = "path"', 'graphs[1] = "complete"'))
     """
     if kind in STATIC_LEADER_GRAPHS:
-        return LeaderSchedule((static_graph(kind, r),), np.zeros(iterations, int), (repr(kind),))
+        return LeaderSchedule(
+            (static_graph(kind, r),), np.zeros(iterations, int), (toml_value(kind),)
+        )
     if kind == "edges":
         g = edges_graph(r, edges or ())
         return LeaderSchedule((g,), np.zeros(iterations, int), ("edges",))
     if period < 1:
-        raise NetworkError(f"leader graph period must be >= 1 iteration, got {period!r}")
+        raise NetworkError(
+            f"leader graph period must be >= 1 iteration, got {toml_value(period)}", ("period",)
+        )
     if kind == "switching":
         if not graphs:
             raise NetworkError("switching leader graph needs at least one graph in `graphs`")
         built = tuple(static_graph(name, r) for name in graphs)
         at = (np.arange(iterations) // period) % len(built)
-        labels = tuple(f"graphs[{i}] = {name!r}" for i, name in enumerate(graphs))
+        labels = tuple(f"graphs[{i}] = {toml_value(name)}" for i, name in enumerate(graphs))
         return LeaderSchedule(built, at, labels)
     if kind == "random":
         blocks = -(-iterations // period)
@@ -272,7 +311,7 @@ def leader_schedule(
         at = block_index[np.arange(iterations) // period]
         labels = tuple(f"random draw {i}" for i in range(len(drawn)))
         return LeaderSchedule(tuple(drawn), at, labels)
+    kinds = (*STATIC_LEADER_GRAPHS, "edges", "switching", "random")
     raise NetworkError(
-        f"unknown leader graph {kind!r}; valid: path, ring, complete, star, edges, "
-        "switching, random"
+        f"unknown leader graph {toml_value(kind)}; valid: {', '.join(map(toml_value, kinds))}"
     )

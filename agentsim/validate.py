@@ -14,9 +14,10 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, NoReturn
 
-from agentsim.errors import MISSING, ScenarioError, did_you_mean
+from agentsim.errors import MISSING, ScenarioError, did_you_mean, toml_value
 
 __all__ = [
+    "INT64",
     "Context",
     "Edges",
     "Table",
@@ -28,6 +29,8 @@ __all__ = [
 ]
 
 Edges = tuple[tuple[int, int], ...]
+#: The range of a TOML integer (64-bit, signed); Python's TOML reader takes larger ones.
+INT64 = (-(2**63), 2**63 - 1)
 
 
 def is_seq(value: object) -> bool:
@@ -48,7 +51,7 @@ def kind_of(value: object) -> str:
 
 
 def alternatives(choices: Sequence[str]) -> str:
-    return ", ".join(repr(c) for c in choices)
+    return ", ".join(toml_value(c) for c in choices)
 
 
 def unknown_key(source: str, key: str, value: object, allowed: Sequence[str]) -> ScenarioError:
@@ -88,6 +91,8 @@ class Context:
     def integer(self, key: str, value: Any, ok: Callable, allowed: str) -> int:
         if not is_int(value):
             self.fail(key, value, f"must be an integer {allowed}, not {kind_of(value)}")
+        if not INT64[0] <= value <= INT64[1]:
+            self.fail(key, value, f"must be an integer {allowed}; TOML integers are 64-bit")
         if not ok(value):
             self.fail(key, value, f"must be an integer {allowed}")
         return value
@@ -169,7 +174,7 @@ class Table:
         for k, value in self.data.items():
             users = [g for g, params in kinds.items() if k in params]
             if users and graph not in users:
-                only = " or ".join(f"graph = {g!r}" for g in users)
-                problem = f"applies only to {only} ({self.key('graph')} is {graph!r})"
+                only = " or ".join(f"graph = {toml_value(g)}" for g in users)
+                problem = f"applies only to {only} ({self.key('graph')} is {toml_value(graph)})"
                 self.ctx.fail(self.key(k), value, problem)
         return graph

@@ -3,13 +3,15 @@
 ``SPEC`` is either
 
 - a **list** of TOML values separated by commas: ``0,2,15``, ``delayed,fresh``
-  (a word that is not a TOML value is a string), ``[0,2,15],[15,2,0]`` (commas
-  inside brackets or quotes do not split); or
+  (a bare word that is not a TOML value is a string, but an item that starts
+  like a number, string, list or table must be valid TOML), ``[0,2,15],[15,2,0]``
+  (commas inside brackets or quotes do not split); or
 - a **range** ``START:STOP`` or ``START:STOP:STEP`` of numbers (``STEP`` defaults
   to 1): ``START, START + STEP, ...`` up to and **including** ``STOP`` when it
   lies on the grid, so ``0:20:2`` is the eleven values ``0, 2, ..., 20``.  All
-  integers give integers; otherwise floats, rounded to 12 significant digits
-  so that ``0:1:0.1`` gives ``0.3``, not ``0.30000000000000004``.
+  integers give integers; otherwise floats, computed in exact decimal
+  arithmetic on the numbers as written, so that ``0:1:0.1`` gives ``0.3``, not
+  ``0.30000000000000004``.
 
 Each value keeps the text that sets it, so a run is the scenario with the
 override ``KEY=TEXT`` (the syntax of ``--set``).  This module only reads the
@@ -21,12 +23,13 @@ from __future__ import annotations
 
 import itertools
 import math
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass
+from decimal import ROUND_FLOOR, Decimal
 from typing import Any
 
 from agentsim.errors import MISSING, ScenarioError
+from agentsim.overrides import parse_value
 
 __all__ = ["MAX_VALUES", "Vary", "parse_spec", "parse_vary", "product"]
 
@@ -36,24 +39,21 @@ MAX_VALUES = 10_000
 
 @dataclass(frozen=True, slots=True)
 class Vary:
-    """One varied key: ``values`` (parsed) and ``texts`` (as TOML override values)."""
+    """One varied key: ``values`` (parsed) and ``texts`` (as TOML override values).
+
+    ``range`` is the ``START:STOP[:STEP]`` spec the values came from, or ``""``
+    for a list.
+    """
 
     key: str
     values: tuple[Any, ...]
     texts: tuple[str, ...]
+    range: str = ""
 
     @property
     def numeric(self) -> bool:
         """True when every value is an int or a float (not a bool)."""
         return all(isinstance(v, int | float) and not isinstance(v, bool) for v in self.values)
-
-
-def _value(text: str) -> Any:
-    try:
-        parsed = tomllib.loads(f"v = {text}")
-    except tomllib.TOMLDecodeError:
-        return text
-    return parsed["v"] if len(parsed) == 1 else text
 
 
 def _split(spec: str, sep: str) -> list[str]:
@@ -75,31 +75,38 @@ def _split(spec: str, sep: str) -> list[str]:
     return [p.strip() for p in parts]
 
 
-def _number(text: str) -> int | float | None:
-    value = _value(text)
+def _number(text: str, source: str, key: str) -> int | float | None:
+    value = parse_value(text, source, key)
     if isinstance(value, bool) or not isinstance(value, int | float):
         return None
     return value if isinstance(value, int) or math.isfinite(value) else None
 
 
 def _range(parts: list[str], source: str, key: str, spec: str) -> list[tuple[Any, str]]:
-    numbers = [_number(p) for p in parts]
+    numbers = [_number(p, source, key) for p in parts]
     if len(parts) not in (2, 3) or any(n is None for n in numbers):
         raise ScenarioError(
             source, key, spec, "a range is START:STOP or START:STOP:STEP of finite numbers"
         )
     start, stop, step = (*numbers, 1) if len(numbers) == 2 else numbers
-    if step == 0 or (stop - start) * step < 0:
+    integral = all(isinstance(n, int) for n in (start, stop, step))
+    # Exact decimal arithmetic on the numbers as written: 0:1:0.1 gives 0.3, not
+    # 0.30000000000000004, and no intermediate overflows.
+    first, last, by = (
+        Decimal(n) if isinstance(n, int) else Decimal(repr(n)) for n in (start, stop, step)
+    )
+    if by == 0 or (last - first) * by < 0:
         raise ScenarioError(
             source, key, spec, f"the step must be non-zero and lead from {start} to {stop}"
         )
-    count = math.floor((stop - start) / step + 1e-9) + 1
-    if count > MAX_VALUES:
-        raise ScenarioError(source, key, spec, f"gives {count} values, more than {MAX_VALUES}")
-    integral = all(isinstance(n, int) for n in (start, stop, step))
+    span = ((last - first) / by).to_integral_value(rounding=ROUND_FLOOR)
+    if span >= MAX_VALUES:
+        many = f"{int(span) + 1} values" if span < 10**12 else "more values"
+        raise ScenarioError(source, key, spec, f"gives {many}, more than {MAX_VALUES}")
+    count = int(span) + 1
     out = []
     for i in range(count):
-        x = start + i * step if integral else float(f"{start + i * step:.12g}")
+        x = start + i * step if integral else float(first + i * by)
         out.append((x, repr(x)))
     return out
 
@@ -125,7 +132,7 @@ def parse_spec(spec: str, source: str = "--vary", key: str = "") -> list[tuple[A
     items = _split(spec, ",")
     if any(not item for item in items):
         raise ScenarioError(source, key, spec, "has an empty item; separate values by commas")
-    return [(_value(item), item) for item in items]
+    return [(parse_value(item, source, key), item) for item in items]
 
 
 def parse_vary(text: str, source: str = "--vary") -> Vary:
@@ -142,7 +149,8 @@ def parse_vary(text: str, source: str = "--vary") -> Vary:
             source, text, MISSING, "expected KEY=SPEC, e.g. leaders.latency=0:20:2 or 0,2,15"
         )
     pairs = parse_spec(spec, source, key)
-    return Vary(key, tuple(v for v, _ in pairs), tuple(t for _, t in pairs))
+    ranged = spec.strip() if len(_split(spec.strip(), ":")) > 1 else ""
+    return Vary(key, tuple(v for v, _ in pairs), tuple(t for _, t in pairs), ranged)
 
 
 def product(varies: Sequence[Vary]) -> list[tuple[tuple[Any, ...], tuple[str, ...]]]:

@@ -242,7 +242,7 @@ def test_paper_weights_on_irregular_follower_graph_raise_naming_cluster_and_rule
     with pytest.raises(AssumptionError) as err:
         check_assumptions(net, "paper", "metropolis")
     message = str(err.value)
-    assert "Assumption 1: cluster 0 (weights = 'paper')" in message
+    assert 'Assumption 1: cluster 0 (weights = "paper")' in message
     assert "not symmetric (|w_ij - w_ji| up to 0.1667)" in message
     assert "(and 3 more)" in message  # asymmetry and column sums, in both clusters
     assert "allow_assumption_violations = true" in message
@@ -253,7 +253,7 @@ def test_paper_weights_on_geometric_follower_graph_raise():
     net = network((13,), "geometric", {"radius": 0.4}, "paper", seed=1)
     degrees = {d for _, d in net.follower_graphs[0].degree()}
     assert len(degrees) > 1  # the drawn graph is irregular
-    with pytest.raises(AssumptionError, match=r"Assumption 1: cluster 0 \(weights = 'paper'\)"):
+    with pytest.raises(AssumptionError, match=r'Assumption 1: cluster 0 \(weights = "paper"\)'):
         check_assumptions(net, "paper", "metropolis")
 
 
@@ -261,7 +261,7 @@ def test_only_the_irregular_cluster_is_named():
     net = network((4, 4), "edges", {"edges": [[[0, 1], [1, 2], [2, 0]], [[0, 1], [1, 2]]]}, "paper")
     with pytest.raises(AssumptionError) as err:
         check_assumptions(net, "paper", "metropolis")
-    assert "Assumption 1: cluster 1 (weights = 'paper')" in str(err.value)
+    assert 'Assumption 1: cluster 1 (weights = "paper")' in str(err.value)
     assert "(and 1 more)" in str(err.value)
     assert "cluster 0" not in str(err.value)
 
@@ -272,7 +272,7 @@ def test_paper_weights_on_path_leader_graph_raise_naming_graph_iteration_and_rul
         check_assumptions(net, "metropolis", "paper")
     message = str(err.value)
     assert (
-        "Assumption 2: leader graph 'path', first used at iteration 0 (weights = 'paper')"
+        'Assumption 2: leader graph "path", first used at iteration 0 (weights = "paper")'
         in message
     )
     assert "not symmetric (|w_ij - w_ji| up to 0.1667)" in message
@@ -288,7 +288,7 @@ def test_leader_graph_problem_names_its_first_iteration():
         leader_rule="paper",
         iterations=12,
     )
-    with pytest.raises(AssumptionError, match=r"Assumption 2: leader graph graphs\[1\] = 'path', "):
+    with pytest.raises(AssumptionError, match=r'Assumption 2: leader graph graphs\[1\] = "path", '):
         check_assumptions(net, "metropolis", "paper")
     with pytest.warns(AssumptionWarning):
         problems = check_assumptions(net, "metropolis", "paper", allow=True)
@@ -313,13 +313,13 @@ def test_allow_returns_problems_and_warns_each():
     with pytest.warns(AssumptionWarning) as record:
         problems = check_assumptions(net, "paper", "paper", allow=True)
     expected = [
-        ("Assumption 1: cluster 0 (weights = 'paper')", "symmetric", "0.1667"),
-        ("Assumption 1: cluster 0 (weights = 'paper')", "column sums", "by up to 0.167"),
-        ("Assumption 1: cluster 1 (weights = 'paper')", "symmetric", "0.1667"),
-        ("Assumption 1: cluster 1 (weights = 'paper')", "column sums", "by up to 0.167"),
-        ("Assumption 2: leader graph 'path', first used at iteration 0 (weights = 'paper')",
+        ('Assumption 1: cluster 0 (weights = "paper")', "symmetric", "0.1667"),
+        ('Assumption 1: cluster 0 (weights = "paper")', "column sums", "by up to 0.167"),
+        ('Assumption 1: cluster 1 (weights = "paper")', "symmetric", "0.1667"),
+        ('Assumption 1: cluster 1 (weights = "paper")', "column sums", "by up to 0.167"),
+        ('Assumption 2: leader graph "path", first used at iteration 0 (weights = "paper")',
          "symmetric", "0.1667"),
-        ("Assumption 2: leader graph 'path', first used at iteration 0 (weights = 'paper')",
+        ('Assumption 2: leader graph "path", first used at iteration 0 (weights = "paper")',
          "column sums", "by up to 0.333"),
     ]  # fmt: skip
     assert len(problems) == len(expected)
@@ -337,7 +337,7 @@ def test_problems_name_the_source():
 
 def test_disconnected_follower_graph_violates_assumption_1():
     net = network((4,), "edges", {"edges": [[[0, 1]]]})
-    expected = "Assumption 1: cluster 0 (weights = 'metropolis'): follower graph is not connected"
+    expected = 'Assumption 1: cluster 0 (weights = "metropolis"): follower graph is not connected'
     with pytest.raises(AssumptionError, match=re.escape(expected)) as err:
         check_assumptions(net, "metropolis", "metropolis")
     assert "more)" not in str(err.value)
@@ -362,3 +362,47 @@ def test_disconnected_leader_graph_violates_assumption_3():
         problems = check_assumptions(net, "metropolis", "metropolis", allow=True)
     assert len(problems) == 1
     assert problems[0].endswith(expected)
+
+
+# --- a failed draw names the scenario file and the keys to raise -------------------------
+
+
+@pytest.mark.parametrize(
+    ("clusters", "leaders", "expected"),
+    [
+        (
+            {"count": 2, "size": 80, "graph": "geometric", "radius": 0.01},
+            {},
+            "big.toml: clusters.radius = 0.01: cluster 0: no connected geometric graph of 79 "
+            "nodes in 100 draws (clusters.max_tries = 100); "
+            "raise clusters.radius or clusters.max_tries",
+        ),
+        (
+            {"count": 2, "size": 9, "graph": "erdos_renyi", "p": 1e-9, "max_tries": 3},
+            {},
+            "big.toml: clusters.p = 1e-09: cluster 0: no connected Erdos-Renyi graph of 8 "
+            "nodes in 3 draws (clusters.max_tries = 3); raise clusters.p or clusters.max_tries",
+        ),
+        (
+            {"count": 4, "size": 3},
+            {"graph": "random", "p": 1e-9, "max_tries": 5},
+            "big.toml: leaders.p = 1e-09: leader graph: no connected Erdos-Renyi graph of 4 "
+            "nodes in 5 draws (leaders.max_tries = 5); raise leaders.p or leaders.max_tries",
+        ),
+    ],
+)
+def test_build_model_names_file_and_keys_when_no_connected_draw(clusters, leaders, expected):
+    from agentsim import build_model, parse_scenario
+
+    scenario = parse_scenario({"name": "x", "clusters": clusters, "leaders": leaders}, "big.toml")
+    with pytest.raises(NetworkError) as info:
+        build_model(scenario)
+    assert str(info.value) == expected
+
+
+def test_build_network_tags_the_table_and_graph_that_failed():
+    with pytest.raises(NetworkError) as info:
+        network((2, 30), "geometric", {"radius": 0.01, "max_tries": 2})
+    exc = info.value
+    assert (exc.section, exc.where, exc.values["radius"]) == ("clusters", "cluster 1: ", 0.01)
+    assert exc.params == ("radius", "max_tries")

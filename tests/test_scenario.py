@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agentsim import scenario as scenario_module
-from agentsim.errors import ScenarioError
+from agentsim.errors import ScenarioError, toml_value
 from agentsim.scenario import (
     CLUSTER_GRAPHS,
     LEADER_GRAPHS,
@@ -26,9 +26,12 @@ from agentsim.scenario import (
     SweepSpec,
     TimeSpec,
     apply_overrides,
+    check_vary,
     load_scenario,
     parse_scenario,
 )
+from agentsim.topology import MAX_TRIES, max_ring_neighbors
+from agentsim.vary import parse_vary
 
 SRC = "case.toml"
 BASE = {"name": "t", "clusters": {"count": 3, "size": 4}}
@@ -277,39 +280,39 @@ CASES = [
     ({"algorithm.gamma": True}, "algorithm.gamma", True, "in (0, 1]"),
     ({"algorithm.beta": 0.0}, "algorithm.beta", 0.0, "in (0, 1]"),
     ({"algorithm.beta": 1.0001}, "algorithm.beta", 1.0001, "in (0, 1]"),
-    ({"algorithm.self_term": "stale"}, "algorithm.self_term", "stale", "'delayed', 'fresh'"),
-    ({"algorithm.self_term": 1}, "algorithm.self_term", 1, "'delayed', 'fresh'"),
+    ({"algorithm.self_term": "stale"}, "algorithm.self_term", "stale", '"delayed", "fresh"'),
+    ({"algorithm.self_term": 1}, "algorithm.self_term", 1, '"delayed", "fresh"'),
     ({"initial.low": 5}, "initial.high", 4.0, "greater than initial.low = 5"),
     ({"initial.low": 1, "initial.high": 1}, "initial.high", 1, "greater than initial.low"),
     ({"initial.low": "a"}, "initial.low", "a", "finite number"),
     ({"initial.dim": 0}, "initial.dim", 0, "integer >= 1"),
-    ({"clusters.count": 0}, "clusters.count", 0, "integer >= 1"),
-    ({"clusters.count": 2.0}, "clusters.count", 2.0, "integer >= 1"),
+    ({"clusters.count": 0}, "clusters.count", 0, "integer in 1..1000000"),
+    ({"clusters.count": 2.0}, "clusters.count", 2.0, "integer in 1..1000000"),
     ({"clusters.size": 0}, "clusters.size", 0, "integer >= 1"),
     ({"clusters.size": DELETE, "clusters.sizes": []}, "clusters.sizes", [], "non-empty list"),
     ({"clusters.size": DELETE, "clusters.sizes": 3}, "clusters.sizes", 3, "non-empty list"),
     ({"clusters.size": DELETE, "clusters.sizes": [3, 0, 2]}, "clusters.sizes[1]", 0, ">= 1"),
     ({"clusters.size": DELETE, "clusters.sizes": [3, 2.0, 2]}, "clusters.sizes[1]", 2.0, ">= 1"),
-    ({"clusters.graph": "star"}, "clusters.graph", "star", "'ring', 'geometric', 'complete'"),
+    ({"clusters.graph": "star"}, "clusters.graph", "star", '"ring", "geometric", "complete"'),
     ({"clusters.neighbors": 3}, "clusters.neighbors", 3, ">= 2 and even"),
     ({"clusters.neighbors": 0}, "clusters.neighbors", 0, ">= 2 and even"),
     ({**GEO, "clusters.radius": 0}, "clusters.radius", 0, "> 0"),
-    ({**GEO, "clusters.max_tries": 0}, "clusters.max_tries", 0, ">= 1"),
+    ({**GEO, "clusters.max_tries": 0}, "clusters.max_tries", 0, "in 1..10000"),
     ({**ER, "clusters.p": 0}, "clusters.p", 0, "in (0, 1]"),
     ({**ER, "clusters.p": 1.5}, "clusters.p", 1.5, "in (0, 1]"),
-    ({**ER, "clusters.max_tries": -3}, "clusters.max_tries", -3, ">= 1"),
-    ({"clusters.weights": "uniform"}, "clusters.weights", "uniform", "'metropolis', 'paper'"),
+    ({**ER, "clusters.max_tries": -3}, "clusters.max_tries", -3, "in 1..10000"),
+    ({"clusters.weights": "uniform"}, "clusters.weights", "uniform", '"metropolis", "paper"'),
     ({"clusters.latency": -1}, "clusters.latency", -1, ">= 0"),
     ({"clusters.latency": True}, "clusters.latency", True, ">= 0"),
     ({"clusters.latency": [0, 1]}, "clusters.latency", [0, 1], "one entry per cluster (3)"),
     ({"clusters.latency": [0, -2, 1]}, "clusters.latency[1]", -2, ">= 0"),
-    ({"leaders.graph": "tree"}, "leaders.graph", "tree", "'switching', 'random'"),
-    ({"leaders.weights": "x"}, "leaders.weights", "x", "'metropolis', 'paper'"),
+    ({"leaders.graph": "tree"}, "leaders.graph", "tree", '"switching", "random"'),
+    ({"leaders.weights": "x"}, "leaders.weights", "x", '"metropolis", "paper"'),
     ({"leaders.latency": -0.5}, "leaders.latency", -0.5, ">= 0"),
     ({"leaders.latency": [1, 2, 3]}, "leaders.latency", [1, 2, 3], "finite number >= 0"),
     ({"leaders.graph": "random", "leaders.p": 0}, "leaders.p", 0, "in (0, 1]"),
     ({"leaders.graph": "random", "leaders.period": 0}, "leaders.period", 0, ">= 1"),
-    ({"leaders.graph": "random", "leaders.max_tries": 0}, "leaders.max_tries", 0, ">= 1"),
+    ({"leaders.graph": "random", "leaders.max_tries": 0}, "leaders.max_tries", 0, "in 1..10000"),
     ({"metrics.tolerance": 0}, "metrics.tolerance", 0, "> 0"),
     ({"metrics.tolerance": -1e-3}, "metrics.tolerance", -1e-3, "> 0"),
     ({"seed": -1}, "seed", -1, "integer >= 0"),
@@ -324,7 +327,7 @@ CASES = [
 
 @pytest.mark.parametrize(("updates", "key", "value", "allowed"), CASES)
 def test_invalid_values(updates, key, value, allowed):
-    error = fails(with_(updates), f"{SRC}: {key} = {value!r}: ", allowed)
+    error = fails(with_(updates), f"{SRC}: {key} = {toml_value(value)}: ", allowed)
     assert (error.source, error.key, error.value) == (SRC, key, value)
 
 
@@ -366,7 +369,7 @@ def test_non_finite_float_for_integer(bad):
 def test_bool_for_number_from_toml(tmp_path):
     path = tmp_path / "b.toml"
     path.write_text('name = "x"\n[clusters]\ncount=1\nsize=2\n[algorithm]\ngamma = true\n')
-    with pytest.raises(ScenarioError, match=r"algorithm\.gamma = True.*boolean"):
+    with pytest.raises(ScenarioError, match=r"algorithm\.gamma = true.*boolean"):
         load_scenario(path)
 
 
@@ -379,7 +382,9 @@ def test_ints_accepted_for_floats_and_stored_as_float():
 def test_required_keys():
     fails(with_({"name": DELETE}), f"{SRC}: name: ", "required")
     fails({"name": "x"}, f"{SRC}: clusters: ", "[clusters] table is required")
-    fails(with_({"clusters.count": DELETE}), "clusters.count: ", "required", "integer >= 1")
+    fails(
+        with_({"clusters.count": DELETE}), "clusters.count: ", "required", "integer in 1..1000000"
+    )
     fails(with_({"clusters.graph": "erdos_renyi"}), "clusters.p: ", "required", "in (0, 1]")
     fails(with_({"clusters.graph": "edges"}), "clusters.edges: ", "required")
     fails(with_({"leaders.graph": "edges"}), "leaders.edges: ", "required")
@@ -394,21 +399,21 @@ def test_unknown_key_in_section_did_you_mean():
         with_({"leaders.latncy": 5}),
         f"{SRC}: leaders.latncy = 5",
         "unknown key in [leaders]",
-        "did you mean 'latency'?",
-        "'graph'",
-        "'max_tries'",
+        'did you mean "latency"?',
+        '"graph"',
+        '"max_tries"',
     )
     assert error.key == "leaders.latncy"
 
 
 def test_unknown_top_level_key_and_section():
-    fails(with_({"nmae": "x"}), f"{SRC}: nmae", "at the top level", "did you mean 'name'?")
-    fails(with_({"leader": {}}), f"{SRC}: leader", "did you mean 'leaders'?", "'clusters'")
-    fails(with_({"algorithm.gama": 0.3}), "algorithm.gama", "did you mean 'gamma'?")
+    fails(with_({"nmae": "x"}), f"{SRC}: nmae", "at the top level", 'did you mean "name"?')
+    fails(with_({"leader": {}}), f"{SRC}: leader", 'did you mean "leaders"?', '"clusters"')
+    fails(with_({"algorithm.gama": 0.3}), "algorithm.gama", 'did you mean "gamma"?')
 
 
 def test_unknown_key_without_close_match_has_no_hint():
-    error = fails(with_({"time.zzzzzz": 1}), "time.zzzzzz", "'dt', 'iterations'")
+    error = fails(with_({"time.zzzzzz": 1}), "time.zzzzzz", '"dt", "iterations"')
     assert "did you mean" not in str(error)
 
 
@@ -480,7 +485,7 @@ def test_values_bad_rows_and_elements():
     flat_bad = [0.0] * 11 + [NAN]
     fails(with_({"initial": {"values": flat_bad}}), "initial.values[11] = nan", "finite")
     rows_bad = [[0, 0]] * 11 + [[0, True]]
-    fails(with_({"initial": {"values": rows_bad}}), "initial.values[11][1] = True", "boolean")
+    fails(with_({"initial": {"values": rows_bad}}), "initial.values[11][1] = true", "boolean")
     other = [0] * 11 + [[1]]
     fails(with_({"initial": {"values": other}}), "initial.values[11] = [1]", "finite number")
 
@@ -531,8 +536,8 @@ def test_cluster_edges_errors():
     bad([[-1, 0]], "clusters.edges[0] = [-1, 0]", "in 0..2")
     bad([[0, 1, 2]], "clusters.edges[0] = [0, 1, 2]", "pair [i, j] of integers")
     bad([[0, 1.0]], "clusters.edges[0] = [0, 1.0]", "pair [i, j] of integers")
-    bad([[0, True]], "clusters.edges[0] = [0, True]", "pair [i, j] of integers")
-    bad("0-1", "clusters.edges = '0-1'", "list of [i, j] pairs")
+    bad([[0, True]], "clusters.edges[0] = [0, true]", "pair [i, j] of integers")
+    bad("0-1", 'clusters.edges = "0-1"', "list of [i, j] pairs")
     bad([[[0, 1]], [[0, 1]]], "clusters.edges = [[[0, 1]], [[0, 1]]]", "per cluster (3)")
     bad([[[0, 1]], [[0, 9]], []], "clusters.edges[1][0] = [0, 9]", "in 0..2", "cluster 1")
     # broadcast over clusters of different sizes: checked against each cluster
@@ -554,30 +559,30 @@ def test_leader_switching_graphs():
     s = parse_scenario(data)
     assert (s.leaders.graphs, s.leaders.period) == (("ring", "star"), 1)
     data["leaders"]["graphs"] = ["ring", "random"]
-    fails(data, f"{SRC}: leaders.graphs[1] = 'random'", "'path', 'ring', 'complete', 'star'")
+    fails(data, f'{SRC}: leaders.graphs[1] = "random"', '"path", "ring", "complete", "star"')
     data["leaders"]["graphs"] = []
-    fails(data, "leaders.graphs = []", "non-empty list", "'star'")
+    fails(data, "leaders.graphs = []", "non-empty list", '"star"')
     data["leaders"]["graphs"] = "ring"
-    fails(data, "leaders.graphs = 'ring'", "non-empty list")
+    fails(data, 'leaders.graphs = "ring"', "non-empty list")
 
 
 # --- graph parameter exclusivity ---------------------------------------------------------
 
 EXCLUSIVE = [
-    ({"clusters.radius": 0.5}, "clusters.radius", "applies only to graph = 'geometric'"),
-    ({"clusters.p": 0.5}, "clusters.p", "applies only to graph = 'erdos_renyi'"),
-    ({"clusters.edges": []}, "clusters.edges", "applies only to graph = 'edges'"),
+    ({"clusters.radius": 0.5}, "clusters.radius", 'applies only to graph = "geometric"'),
+    ({"clusters.p": 0.5}, "clusters.p", 'applies only to graph = "erdos_renyi"'),
+    ({"clusters.edges": []}, "clusters.edges", 'applies only to graph = "edges"'),
     (
         {"clusters.max_tries": 5},
         "clusters.max_tries",
-        "applies only to graph = 'geometric' or graph = 'erdos_renyi'",
+        'applies only to graph = "geometric" or graph = "erdos_renyi"',
     ),
-    ({**GEO, "clusters.neighbors": 4}, "clusters.neighbors", "applies only to graph = 'ring'"),
-    ({"leaders.edges": [[0, 1]]}, "leaders.edges", "applies only to graph = 'edges'"),
-    ({"leaders.graphs": ["ring"]}, "leaders.graphs", "applies only to graph = 'switching'"),
-    ({"leaders.p": 0.5}, "leaders.p", "applies only to graph = 'random'"),
-    ({"leaders.period": 2}, "leaders.period", "'switching' or graph = 'random'"),
-    ({"leaders.graph": "ring", "leaders.max_tries": 2}, "leaders.max_tries", "'random'"),
+    ({**GEO, "clusters.neighbors": 4}, "clusters.neighbors", 'applies only to graph = "ring"'),
+    ({"leaders.edges": [[0, 1]]}, "leaders.edges", 'applies only to graph = "edges"'),
+    ({"leaders.graphs": ["ring"]}, "leaders.graphs", 'applies only to graph = "switching"'),
+    ({"leaders.p": 0.5}, "leaders.p", 'applies only to graph = "random"'),
+    ({"leaders.period": 2}, "leaders.period", '"switching" or graph = "random"'),
+    ({"leaders.graph": "ring", "leaders.max_tries": 2}, "leaders.max_tries", '"random"'),
 ]
 
 
@@ -634,11 +639,14 @@ def test_override_parsed_scenario():
 @pytest.mark.parametrize(
     ("override", "fragments"),
     [
-        ("leaders.latncy=5", ["--set: leaders.latncy = 5", "did you mean 'latency'?"]),
-        ("leader.latency=5", ["--set: leader = 5", "did you mean 'leaders'?"]),
-        ("sed=3", ["--set: sed = 3", "did you mean 'seed'?"]),
+        ("leaders.latncy=5", ["--set: leaders.latncy = 5", 'did you mean "latency"?']),
+        ("leader.latency=5", ["--set: leader.latency = 5", "unknown table leader", '"leaders"?']),
+        ("a.b=1", ["--set: a.b = 1", "unknown table a; tables are", '"time"']),
+        ("name.x=1", ["--set: name.x = 1", "name is not a table"]),
+        ("sed=3", ["--set: sed = 3", 'did you mean "seed"?']),
         ("time=3", ["--set: time = 3", "is a table", "time.dt"]),
-        ("time.dt.x=3", ["--set: time.dt.x = 3", "SECTION.KEY", "time.dt"]),
+        ("time.dt.x=3", ["--set: time.dt.x = 3", ": time.dt is not a table"]),
+        ("time.dtt.x=3", ["--set: time.dtt = 3", "unknown key in [time]", '"dt"?']),
         ("leaders.latency", ["--set: leaders.latency: ", "KEY=VALUE"]),
         ("=5", ["--set: =5", "KEY=VALUE"]),
     ],
@@ -693,25 +701,25 @@ def test_override_graph_change_keeps_other_overrides():
     fails(
         data,
         "--set: clusters.radius = 0.5",
-        "applies only to graph = 'geometric'",
+        'applies only to graph = "geometric"',
         overrides=["clusters.radius=0.5", "clusters.graph=complete"],
     )
 
 
 def test_override_param_without_graph_change_is_checked():
-    fails(BASE, "--set: clusters.radius = 0.5", "'geometric'", overrides=["clusters.radius=0.5"])
+    fails(BASE, "--set: clusters.radius = 0.5", '"geometric"', overrides=["clusters.radius=0.5"])
 
 
 def test_override_graph_without_change_of_kind_keeps_params():
-    data = with_({"clusters.neighbors": 4})
+    data = with_({"clusters.neighbors": 4, "clusters.size": 6})
     assert parse_scenario(data, overrides=["clusters.graph=ring"]).clusters.neighbors == 4
 
 
 def test_override_to_invalid_graph_reports_graph():
     fails(
         with_({"clusters.neighbors": 4}),
-        "--set: clusters.graph = 'rnig'",
-        "did you mean 'ring'?",
+        '--set: clusters.graph = "rnig"',
+        'did you mean "ring"?',
         overrides=["clusters.graph=rnig"],
     )
 
@@ -742,7 +750,7 @@ def scenario_data(draw) -> dict:
         clusters = {"count": count, "size": sizes[0], "graph": clusters["graph"]}
     graph = clusters["graph"]
     if graph == "ring" and draw(st.booleans()):
-        clusters["neighbors"] = 2 * draw(st.integers(1, 4))
+        clusters["neighbors"] = 2 * draw(st.integers(1, max_ring_neighbors(min(sizes) - 1) // 2))
     if graph == "geometric":
         clusters["radius"] = draw(finite(1e-6, 2))
     if graph == "erdos_renyi":
@@ -865,15 +873,15 @@ def test_expect_unknown_key_did_you_mean():
         with_({"expect.intra_time_mx": 3}),
         f"{SRC}: expect.intra_time_mx = 3",
         "unknown key in [expect]",
-        "did you mean 'intra_time_max'?",
+        'did you mean "intra_time_max"?',
     )
-    fails(with_({"expect.consensos": True}), "did you mean 'consensus'?")
+    fails(with_({"expect.consensos": True}), 'did you mean "consensus"?')
     fails(
         with_({"sweep.replicate": 3, **{f"sweep.{k}": v for k, v in SWEEP["sweep"].items()}}),
         "unknown key in [sweep]",
-        "did you mean 'replicates'?",
+        'did you mean "replicates"?',
     )
-    fails(with_({"expct": {}}), f"{SRC}: expct", "did you mean 'expect'?")
+    fails(with_({"expct": {}}), f"{SRC}: expct", 'did you mean "expect"?')
 
 
 EXPECT_CASES = [
@@ -883,9 +891,9 @@ EXPECT_CASES = [
         {"expect.verdict": "agreed"},
         "expect.verdict",
         "agreed",
-        "'consensus', 'converging', 'no consensus'",
+        '"consensus", "converging", "no consensus"',
     ),
-    ({"expect.oscillation": "damp"}, "expect.oscillation", "damp", "did you mean 'damped'?"),
+    ({"expect.oscillation": "damp"}, "expect.oscillation", "damp", 'did you mean "damped"?'),
     ({"expect.intra_time_max": -1}, "expect.intra_time_max", -1, ">= 0 (seconds)"),
     ({"expect.global_time_min": "30"}, "expect.global_time_min", "30", "finite number"),
     ({"expect.leaders_final_max": NAN}, "expect.leaders_final_max", NAN, "finite"),
@@ -904,7 +912,7 @@ EXPECT_CASES = [
         {"sweep.vary": ["leaders.latncy=1,2"]},
         "sweep.vary[0]",
         "leaders.latncy=1,2",
-        "did you mean 'latency'?",
+        'did you mean "latency"?',
     ),
     (
         {"sweep.vary": ["leaders.latency=0:5:0"]},
@@ -923,7 +931,7 @@ EXPECT_CASES = [
         {**{"sweep.vary": ["seed=1,2"]}, "sweep.measure": "all"},
         "sweep.measure",
         "all",
-        "'intra', 'leaders', 'global'",
+        '"intra", "leaders", "global"',
     ),
 ]
 
@@ -954,5 +962,211 @@ def test_sweep_expectations_with_a_sweep_table():
 def test_expect_keys_can_be_overridden():
     s = parse_scenario(BASE, overrides=["expect.consensus=false"])
     assert s.expect.as_dict() == {"consensus": False}
-    with pytest.raises(ScenarioError, match="did you mean 'consensus'"):
+    with pytest.raises(ScenarioError, match='did you mean "consensus"'):
         parse_scenario(BASE, overrides=["expect.consensu=false"])
+
+
+# --- issue 9: raw data, exclusive keys, messages, extremes -------------------------------
+
+
+def test_scenario_keeps_its_raw_data_and_overrides_outside_equality():
+    data = with_({"clusters.neighbors": 2})
+    s = parse_scenario(data, SRC, ["clusters.size=5"])
+    assert s.raw == data and s.raw is not data
+    assert s.overrides == ("clusters.size=5",)
+    assert s == parse_scenario(with_({"clusters.size": 5}), SRC)
+    assert "raw" not in repr(s) and "overrides" not in repr(s)
+    data["clusters"]["count"] = 9  # the caller's data changing later does not change raw
+    assert s.raw["clusters"]["count"] == 3
+
+
+@pytest.mark.parametrize(
+    ("base", "override", "gone", "expected"),
+    [
+        ({"clusters": {"count": 3, "sizes": [2, 5, 3]}}, "clusters.size=4", "sizes", (4, 4, 4)),
+        ({"clusters": {"count": 3, "size": 4}}, "clusters.sizes=[2,3]", "size", (2, 3)),
+    ],
+)
+def test_size_and_sizes_override_each_other(base, override, gone, expected):
+    data = {"name": "t", **base}
+    out = apply_overrides(data, [override])
+    assert gone not in out["clusters"]
+    s = parse_scenario(data, SRC, [override])
+    assert s.clusters.sizes == expected and s.clusters.count == len(expected)
+    # sizes say how many clusters: an overridden sizes drops the file's count too,
+    # but not one that is overridden with it
+    fails(
+        {"name": "t", "clusters": {"count": 3, "size": 4}},
+        "--set: clusters.sizes = [2, 3]",
+        "clusters.count = 3",
+        overrides=["clusters.count=3", "clusters.sizes=[2, 3]"],
+    )
+    # without a count the file's sizes gave, size needs one
+    fails(
+        {"name": "t", "clusters": {"sizes": [2, 5]}},
+        "clusters.count",
+        overrides=["clusters.size=4"],
+    )
+
+
+def test_initial_values_and_low_high_override_each_other():
+    data = with_({"initial.low": -1, "initial.high": 1, "clusters.count": 1, "clusters.size": 2})
+    s = parse_scenario(data, SRC, ["initial.values=[3, 4]"])
+    assert s.initial.values == ((3.0,), (4.0,))
+    given_values = with_({"initial.values": [3, 4], "clusters.count": 1, "clusters.size": 2})
+    s = parse_scenario(given_values, SRC, ["initial.low=-2"])
+    assert (s.initial.values, s.initial.low, s.initial.high) == (None, -2.0, 4.0)
+    # Both from overrides: they conflict, and the overrides are blamed.
+    fails(
+        data,
+        "--set: initial.low = -1",
+        "cannot be given together with initial.values",
+        overrides=["initial.values=[3, 4]", "initial.low=-1"],
+    )
+    # Both from the file: still an error naming the file.
+    fails(with_({"initial.values": [0] * 12, "initial.low": 0}), f"{SRC}: initial.low = 0")
+
+
+def test_excludes_is_one_mechanism_for_every_exclusive_key():
+    assert set(scenario_module.EXCLUDES) == {
+        *("clusters.graph", "leaders.graph", "clusters.size", "clusters.sizes"),
+        *("initial.values", "initial.low", "initial.high"),
+    }
+    assert set(scenario_module.EXCLUDES["clusters.graph"]("ring")) == {
+        "radius",
+        "p",
+        "max_tries",
+        "edges",
+    }
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        ("initial.values=[1, 2", "[1, 2 is not valid TOML"),
+        ('name="abc', '"abc is not valid TOML'),
+        ("time.dt=1.2.3", "1.2.3 is not valid TOML"),
+        ("time.dt={a=}", "{a=} is not valid TOML"),
+        ("time.dt=-x", "-x is not valid TOML"),
+        ("time.dt=.5", ".5 is not valid TOML"),
+        ("time.dt=+", "+ is not valid TOML"),
+        ("time.dt=1\nx = 2", "is not one TOML value"),
+    ],
+)
+def test_invalid_toml_in_set_is_an_error_naming_the_key(text, fragment):
+    with pytest.raises(ScenarioError) as info:
+        apply_overrides(BASE, [text])
+    assert info.value.source == "--set" and info.value.key == text.partition("=")[0]
+    assert fragment in str(info.value)
+
+
+def test_bare_words_in_set_stay_strings():
+    assert parse_scenario(BASE, overrides=["algorithm.self_term=fresh"]).algorithm.self_term == (
+        "fresh"
+    )
+    assert apply_overrides(BASE, ["description=two words"])["description"] == "two words"
+    assert apply_overrides(BASE, ["description="])["description"] == ""
+
+
+def test_a_bom_at_the_start_of_a_file_is_accepted(tmp_path):
+    path = tmp_path / "bom.toml"
+    path.write_bytes(b"\xef\xbb\xbf" + b'name = "bom"\n[clusters]\ncount = 2\nsize = 3\n')
+    s = load_scenario(path)
+    assert (s.name, s.clusters.sizes) == ("bom", (3, 3))
+
+
+def test_ring_neighbors_beyond_the_smallest_cluster_name_the_largest_valid():
+    data = with_({"clusters.sizes": [9, 6, 12], "clusters.count": DELETE, "clusters.size": DELETE})
+    error = fails(
+        {**data, "clusters": {**data["clusters"], "neighbors": 6}},
+        f"{SRC}: clusters.neighbors = 6: ",
+        "cluster 1 with 5 followers",
+        "at most 4",
+    )
+    assert error.key == "clusters.neighbors"
+    assert parse_scenario({**data, "clusters": {**data["clusters"], "neighbors": 4}}).clusters
+    fails(BASE, "--set: clusters.neighbors = 4", "at most 2", overrides=["clusters.neighbors=4"])
+
+
+@pytest.mark.parametrize("size", [1, 2, 3])
+def test_tiny_clusters_keep_the_default_ring(size):
+    s = parse_scenario(with_({"clusters.size": size}))
+    assert s.clusters.neighbors == 2
+    s = parse_scenario(with_({"clusters.size": size, "clusters.neighbors": 2}))
+    assert s.clusters.neighbors == 2
+
+
+@pytest.mark.parametrize(
+    ("updates", "key"),
+    [
+        ({"clusters.graph": "geometric"}, "clusters.max_tries"),
+        ({"clusters.graph": "erdos_renyi", "clusters.p": 0.5}, "clusters.max_tries"),
+        ({"leaders.graph": "random"}, "leaders.max_tries"),
+    ],
+)
+def test_max_tries_is_bounded_so_a_run_always_ends(updates, key):
+    ok = parse_scenario(with_({**updates, key: MAX_TRIES}))
+    assert getattr(ok, key.split(".")[0]).max_tries == MAX_TRIES
+    for huge in (MAX_TRIES + 1, 2**63 - 1):
+        fails(with_({**updates, key: huge}), f"{key} = {huge}", f"in 1..{MAX_TRIES}")
+
+
+def test_integers_beyond_toml_64_bits_are_refused():
+    fails(with_({"seed": 2**63}), f"seed = {2**63}", "64-bit")
+    assert parse_scenario(with_({"seed": 2**63 - 1})).seed == 2**63 - 1
+
+
+def test_clusters_count_is_bounded_before_sizes_are_built():
+    fails(with_({"clusters.count": 2**63 - 1}), "clusters.count = 9223372036854775807", "in 1..")
+
+
+def test_an_initial_range_that_overflows_is_refused_naming_high():
+    error = fails(
+        with_({"initial.low": -1.7e308, "initial.high": 1.7e308}),
+        f"{SRC}: initial.high = 1.7e+308",
+        "must be finite",
+    )
+    assert error.key == "initial.high"
+    s = parse_scenario(with_({"initial.low": -8e307, "initial.high": 8e307}))
+    assert s.initial.high - s.initial.low == 1.6e308
+
+
+def test_extreme_graph_parameters_parse():
+    geo = parse_scenario(with_({**GEO, "clusters.radius": 1.7e308}))
+    assert geo.clusters.radius == 1.7e308
+    tiny_p = parse_scenario(with_({**ER, "clusters.p": 5e-324}))
+    assert tiny_p.clusters.p == 5e-324
+    period = parse_scenario(with_({"leaders.graph": "random", "leaders.period": 2**63 - 1}))
+    assert period.leaders.period == 2**63 - 1
+
+
+@pytest.mark.parametrize(
+    ("spec", "gives"),
+    [
+        ("clusters.count=2:4:0.5", "gives 2.5"),
+        ("time.iterations=10:20:2.5", "gives 12.5"),
+        ("clusters.size=2.0:4.0", "gives floats (2.0, ...)"),
+        ("seed=0:1:0.5", "gives 0.5"),
+    ],
+)
+def test_a_float_range_on_an_integer_key_is_refused(spec, gives):
+    with pytest.raises(ScenarioError) as info:
+        check_vary(parse_vary(spec))
+    key = spec.partition("=")[0]
+    assert info.value.key == key and "takes integers" in str(info.value)
+    assert gives in str(info.value) and "\n" not in str(info.value)
+
+
+def test_float_ranges_on_float_keys_and_integer_ranges_pass():
+    check_vary(parse_vary("leaders.latency=0:1:0.5"))
+    check_vary(parse_vary("clusters.count=2:4"))
+    check_vary(parse_vary("clusters.count=2.0,3"))  # a list: validation says 2.0 is a float
+    fails(BASE, "--set: clusters.count = 2.0", "not a float", overrides=["clusters.count=2.0"])
+
+
+def test_a_sweep_table_with_a_float_range_on_an_integer_key_is_refused():
+    fails(
+        with_({"sweep.vary": ["clusters.count=1:3:0.5"]}),
+        f"{SRC}: sweep.vary[0]",
+        "clusters.count: takes integers",
+    )

@@ -84,7 +84,7 @@ def test_plan_uses_the_scenarios_sweep_table():
 def test_plan_errors():
     with pytest.raises(ScenarioError, match="nothing to vary"):
         plan(tiny())
-    with pytest.raises(ScenarioError, match="did you mean 'latency'") as info:
+    with pytest.raises(ScenarioError, match='did you mean "latency"') as info:
         plan(tiny(), ["leaders.latncy=1,2"])
     assert info.value.source == "--vary"
     with pytest.raises(ScenarioError, match=">= 0") as info:
@@ -250,3 +250,91 @@ def test_list_values_in_csv_are_json():
     s = tiny(clusters={**TINY["clusters"]})
     result = execute(plan(s, ["clusters.latency=[0,1],[1,0]"], 1, "matrix"), SerialExecutor())
     assert csv_text(result).splitlines()[1].startswith('0,"[0, 1]",0,5,')
+
+
+# --- issue 9: every key --set takes, on the file's own table -----------------------------
+
+
+def _parsed_runs(p):
+    return [parse_scenario(p.data, p.scenario.source, r.overrides) for r in p.runs]
+
+
+def test_vary_count_on_a_file_that_gives_size():
+    p = plan(tiny(), ["clusters.count=2,3"], 1, "matrix")
+    assert [s.clusters.sizes for s in _parsed_runs(p)] == [(4, 4), (4, 4, 4)]
+    assert p.data == TINY  # the file's own table, not its to_dict()
+
+
+def test_vary_size_and_sizes_on_files_written_either_way():
+    p = plan(tiny(), ["clusters.size=3,5"], 1, "matrix")
+    assert [s.clusters.sizes for s in _parsed_runs(p)] == [(3, 3), (5, 5)]
+    listed = {k: v for k, v in TINY["clusters"].items() if k not in ("count", "size")}
+    sized = parse_scenario({**TINY, "clusters": {**listed, "sizes": [4, 6]}}, "s.toml")
+    p = plan(sized, ["clusters.size=2,3", "clusters.count=2"], 1, "matrix")
+    assert [s.clusters.sizes for s in _parsed_runs(p)] == [(2, 2), (3, 3)]
+    p = plan(tiny(), ["clusters.sizes=[2,3],[3,4,5]"], 1, "matrix")
+    assert [s.clusters.sizes for s in _parsed_runs(p)] == [(2, 3), (3, 4, 5)]
+
+
+def test_vary_initial_values_on_a_file_using_default_low_and_high():
+    values = ",".join(str([i] * 8) for i in range(2))
+    p = plan(tiny(), [f"initial.values={values}"], 1, "matrix")
+    assert [s.initial.values for s in _parsed_runs(p)] == [((0.0,),) * 8, ((1.0,),) * 8]
+    answer = run_one(p.data, "tiny.toml", p.runs[1].overrides, "matrix")
+    assert answer["outcome"]["measures"]["global"]["final"] < 1e-12  # all agree from the start
+
+
+def test_the_scenarios_own_overrides_come_first_in_every_run():
+    s = parse_scenario(TINY, "tiny.toml", ["time.iterations=7"])
+    p = plan(s, ["clusters.size=3,5"], 1, "matrix", overrides=["leaders.latency=1"])
+    assert p.runs[0].overrides == (
+        "time.iterations=7",
+        "leaders.latency=1",
+        "clusters.size=3",
+        "seed=5",
+    )
+    answer = run_one(p.data, "tiny.toml", p.runs[1].overrides, "matrix")
+    assert answer["outcome"]["iterations"] == 7
+
+
+def test_a_conflict_in_the_file_names_the_file_not_a_key_the_user_never_wrote():
+    s = parse_scenario({**TINY, "clusters": {"sizes": [4, 4], "graph": "path"}}, "f.toml")
+    with pytest.raises(ScenarioError) as info:
+        plan(s, ["clusters.count=3"], 1, "matrix")
+    assert (info.value.source, info.value.key) == ("f.toml", "clusters.sizes")
+    assert "clusters.count = 3 entries" in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "spec", ["clusters.count=2:4:0.5", "time.iterations=10:20:2.5", "clusters.size=2.0:4.0"]
+)
+def test_a_float_range_on_an_integer_key_is_refused_by_plan(spec):
+    with pytest.raises(ScenarioError, match="takes integers") as info:
+        plan(tiny(), [spec], 1, "matrix")
+    assert (info.value.source, info.value.key) == ("--vary", spec.partition("=")[0])
+
+
+def test_invalid_toml_in_vary_is_refused_by_plan():
+    with pytest.raises(ScenarioError, match="not valid TOML") as info:
+        plan(tiny(), ["initial.values=[1, 2"], 1, "matrix")
+    assert info.value.key == "initial.values"
+
+
+def test_run_one_keeps_every_warning_once_each(monkeypatch):
+    import warnings as w
+
+    real = sweep.build_model
+
+    def noisy(scenario):
+        for _ in range(2):
+            w.warn("overflow encountered\nin subtract", RuntimeWarning, stacklevel=1)
+            w.warn("an allowed violation", sweep.AgentsimWarning, stacklevel=1)
+        return real(scenario)
+
+    monkeypatch.setattr(sweep, "build_model", noisy)
+    p = plan(tiny(), ["leaders.latency=0"], 1, "matrix")
+    answer = run_one(p.data, "tiny.toml", p.runs[0].overrides, "matrix")
+    assert answer["warnings"] == [
+        "RuntimeWarning: overflow encountered in subtract",
+        "an allowed violation",
+    ]

@@ -22,6 +22,7 @@ from agentsim.topology import (
     follower_graph,
     geometric_graph,
     leader_schedule,
+    max_ring_neighbors,
     path_graph,
     ring_graph,
     star_graph,
@@ -76,16 +77,30 @@ def test_ring_of_six_with_four_neighbors():
     assert edge_set(ring_graph(6, 4)) == expected
 
 
-@pytest.mark.parametrize(
-    ("n", "neighbors"), [(3, 2), (4, 4), (5, 4), (5, 6), (6, 6), (7, 6), (8, 8)]
-)
-def test_ring_with_neighbors_at_least_n_minus_one_is_complete(n, neighbors):
+@pytest.mark.parametrize(("n", "neighbors"), [(3, 2), (5, 4), (7, 6), (9, 8)])
+def test_ring_with_neighbors_n_minus_one_of_odd_n_is_complete(n, neighbors):
     assert edge_set(ring_graph(n, neighbors)) == all_pairs(n)
+
+
+@pytest.mark.parametrize(
+    ("n", "neighbors", "most"), [(3, 4, 2), (4, 4, 2), (5, 6, 4), (6, 6, 4), (8, 8, 6), (2, 4, 2)]
+)
+def test_ring_refuses_more_neighbors_than_it_has_nodes_naming_the_largest_valid(n, neighbors, most):
+    with pytest.raises(NetworkError, match=rf"ring of {n} nodes allows at most {most} ") as info:
+        ring_graph(n, neighbors)
+    assert f"got {neighbors}" in str(info.value) and info.value.params == ("neighbors",)
+
+
+@pytest.mark.parametrize(("n", "most"), [(0, 2), (1, 2), (2, 2), (3, 2), (4, 2), (5, 4), (6, 4)])
+def test_max_ring_neighbors_is_the_largest_even_value_below_n_and_at_least_2(n, most):
+    assert max_ring_neighbors(n) == most
+    ring_graph(n, most)  # valid
+    with pytest.raises(NetworkError):
+        ring_graph(n, most + 2)
 
 
 def test_ring_of_two_is_one_edge():
     assert edge_set(ring_graph(2, 2)) == pairs((0, 1))
-    assert edge_set(ring_graph(2, 6)) == pairs((0, 1))
 
 
 @pytest.mark.parametrize("n", [0, 1])
@@ -103,10 +118,13 @@ def test_ring_rejects_odd_or_small_neighbors(neighbors):
 
 @settings(max_examples=40, deadline=None)
 @given(n=st.integers(3, 30), half=st.integers(1, 8))
-def test_ring_is_regular_with_min_of_neighbors_and_n_minus_one(n, half):
+def test_ring_is_regular_with_neighbors_degree_or_refused(n, half):
+    if 2 * half > n - 1:
+        with pytest.raises(NetworkError, match="allows at most"):
+            ring_graph(n, 2 * half)
+        return
     g = ring_graph(n, 2 * half)
-    degrees = {d for _, d in g.degree()}
-    assert degrees == {min(2 * half, n - 1)}
+    assert {d for _, d in g.degree()} == {2 * half}
     assert nx.is_connected(g)
 
 
@@ -167,7 +185,7 @@ def test_static_graph_by_name(kind, expected):
 
 def test_static_graph_rejects_unknown_name():
     with pytest.raises(
-        NetworkError, match=r"unknown graph 'tree'; valid: path, ring, complete, star"
+        NetworkError, match=r'unknown graph "tree"; valid: "path", "ring", "complete", "star"'
     ):
         static_graph("tree", 4)
 
@@ -308,7 +326,7 @@ def test_follower_graph_deterministic_kinds_do_not_draw(kind):
 
 @pytest.mark.parametrize("kind", ["star", "tree", "Ring"])
 def test_follower_graph_rejects_unknown_kind(kind):
-    with pytest.raises(NetworkError, match=rf"unknown follower graph {kind!r}; valid: ring,"):
+    with pytest.raises(NetworkError, match=rf'unknown follower graph "{kind}"; valid: "ring",'):
         follower_graph(kind, 5, None)
 
 
@@ -321,7 +339,7 @@ def test_leader_schedule_static_kinds(kind):
     assert len(s.graphs) == 1
     assert edge_set(s.graphs[0]) == edge_set(static_graph(kind, 4))
     assert s.at.tolist() == [0] * 6
-    assert s.labels == (repr(kind),)
+    assert s.labels == (f'"{kind}"',)
 
 
 def test_leader_schedule_edges():
@@ -346,7 +364,7 @@ def test_leader_schedule_switching_holds_each_graph_period_iterations_and_cycles
         all_pairs(4),
         pairs((0, 1), (0, 2), (0, 3)),
     ]
-    assert s.labels == ("graphs[0] = 'path'", "graphs[1] = 'complete'", "graphs[2] = 'star'")
+    assert s.labels == ('graphs[0] = "path"', 'graphs[1] = "complete"', 'graphs[2] = "star"')
 
 
 def test_leader_schedule_switching_period_one():
@@ -421,12 +439,12 @@ def test_leader_schedule_random_differs_for_different_seeds():
 
 
 def test_leader_schedule_rejects_unknown_kind():
-    with pytest.raises(NetworkError, match=r"unknown leader graph 'mesh'; valid: path, ring,"):
+    with pytest.raises(NetworkError, match=r'unknown leader graph "mesh"; valid: "path", "ring",'):
         leader_schedule("mesh", 3, 5, None)
 
 
 def test_leader_schedule_switching_rejects_unknown_graph_name():
-    with pytest.raises(NetworkError, match="unknown graph 'mesh'"):
+    with pytest.raises(NetworkError, match='unknown graph "mesh"'):
         leader_schedule("switching", 3, 5, None, graphs=["path", "mesh"])
 
 

@@ -94,3 +94,33 @@ def test_product_order_and_overrides():
 def test_product_rejects_a_key_varied_twice():
     with pytest.raises(ScenarioError, match="varied twice"):
         product([parse_vary("a.x=1"), parse_vary("a.x=2")])
+
+
+@pytest.mark.parametrize("spec", ["[1, 2", '"abc', "1.2.3", "{a=}", "1,2.3.4", "0:1.2.3"])
+def test_an_item_meant_as_toml_must_be_valid_toml(spec):
+    with pytest.raises(ScenarioError, match="is not valid TOML") as info:
+        parse_vary(f"time.dt={spec}")
+    assert info.value.key == "time.dt" and info.value.source == "--vary"
+
+
+def test_bare_words_stay_strings():
+    assert parse_vary("algorithm.self_term=delayed,fresh").values == ("delayed", "fresh")
+
+
+def test_float_ranges_are_exact_decimals_of_the_numbers_as_written():
+    assert values("0.1234567890123:0.2:0.05") == [0.1234567890123, 0.1734567890123]
+    assert values("0:0.3:0.1")[-1] == 0.3
+    assert values("1:0:-0.25") == [1.0, 0.75, 0.5, 0.25, 0.0]
+
+
+def test_a_range_remembers_its_spec_and_a_list_does_not():
+    assert parse_vary("clusters.count=2:4:0.5").range == "2:4:0.5"
+    assert parse_vary("clusters.count=2,3").range == ""
+    assert parse_vary("clusters.count=2.0:4.0").values == (2.0, 3.0, 4.0)
+
+
+@pytest.mark.parametrize("spec", ["-1.7e308:1.7e308:1e300", "0:1.7e308:5e-324", "0:1e300"])
+def test_huge_ranges_are_refused_without_overflow(spec):
+    with pytest.raises(ScenarioError, match=f"more than {MAX_VALUES}") as info:
+        parse_spec(spec)
+    assert len(str(info.value)) < 200

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from agentsim import weights
 from agentsim.errors import NetworkError
-from agentsim.topology import ring_graph, star_graph
+from agentsim.topology import max_ring_neighbors, ring_graph, star_graph
 from agentsim.weights import metropolis_weights, paper_weights, weight_matrix, weight_problems
 
 TOL = 1e-12
@@ -38,7 +38,8 @@ def regular_graphs(draw) -> nx.Graph:
     """Seeded random regular graphs (not always connected), rings, complete graphs."""
     kind = draw(st.sampled_from(["random", "ring", "complete"]))
     if kind == "ring":
-        return ring_graph(draw(st.integers(2, 12)), 2 * draw(st.integers(1, 4)))
+        n = draw(st.integers(2, 12))
+        return ring_graph(n, 2 * draw(st.integers(1, max(1, max_ring_neighbors(n) // 2))))
     if kind == "complete":
         return nx.complete_graph(draw(st.integers(1, 12)))
     n = draw(st.integers(2, 12))

@@ -1,0 +1,96 @@
+"""The error types' messages: values in TOML syntax, network errors located in a scenario."""
+
+from __future__ import annotations
+
+import datetime
+import math
+import tomllib
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from agentsim.errors import MISSING, NetworkError, ScenarioError, did_you_mean, toml_value
+
+
+@pytest.mark.parametrize(
+    ("value", "shown"),
+    [
+        (True, "true"),
+        (False, "false"),
+        (3, "3"),
+        (-9223372036854775808, "-9223372036854775808"),
+        (2.0, "2.0"),
+        (1e-05, "1e-05"),
+        (math.inf, "inf"),
+        (-math.inf, "-inf"),
+        (math.nan, "nan"),
+        ("abc", '"abc"'),
+        ("it's", '"it\'s"'),
+        ('say "hi"\\', '"say \\"hi\\"\\\\"'),
+        ("a\nb\x7f", '"a\\nb\\u007F"'),
+        ([1, 2], "[1, 2]"),
+        ((0, [True, "x"]), '[0, [true, "x"]]'),
+        ({"dist": "uniform"}, '{ dist = "uniform" }'),
+        ({"a b": {}, "c": [1.5]}, '{ "a b" = {}, c = [1.5] }'),
+        (datetime.date(1979, 5, 27), "1979-05-27"),
+    ],
+)
+def test_toml_value_writes_toml(value, shown):
+    assert toml_value(value) == shown
+
+
+finite_scalars = (
+    st.booleans()
+    | st.integers(-(2**63), 2**63 - 1)
+    | st.floats(allow_nan=False)
+    | st.text(max_size=8)
+)
+toml_values = st.recursive(
+    finite_scalars,
+    lambda inner: (
+        st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=4), inner, max_size=3)
+    ),
+    max_leaves=8,
+)
+
+
+@given(toml_values)
+def test_toml_value_reads_back_as_the_same_value(value):
+    assert tomllib.loads(f"v = {toml_value(value)}")["v"] == value
+
+
+def test_scenario_error_shows_the_value_in_toml():
+    err = ScenarioError("a.toml", "clusters.graph", "rnig", 'must be one of "ring"')
+    assert str(err) == 'a.toml: clusters.graph = "rnig": must be one of "ring"'
+    assert str(ScenarioError("a.toml", "x", [True, None], "bad")) == "a.toml: x = [true, None]: bad"
+    assert str(ScenarioError("a.toml", "x", MISSING, "is required")) == "a.toml: x: is required"
+
+
+def test_did_you_mean_quotes_as_toml():
+    assert did_you_mean("latncy", ["latency", "graph"]) == ' (did you mean "latency"?)'
+    assert did_you_mean("zzz", ["latency"]) == ""
+
+
+def test_network_error_located_names_file_keys_and_what_to_raise():
+    exc = NetworkError("no luck with radius 0.01; raise it", ("radius", "max_tries"), "no luck")
+    assert str(exc) == "no luck with radius 0.01; raise it"
+    exc.section, exc.values, exc.where = (
+        "clusters",
+        {"radius": 0.01, "max_tries": 100},
+        "cluster 2: ",
+    )
+    assert str(exc.located("big.toml")) == (
+        "big.toml: clusters.radius = 0.01: cluster 2: no luck (clusters.max_tries = 100); "
+        "raise clusters.radius or clusters.max_tries"
+    )
+
+
+def test_network_error_located_without_advice_or_section():
+    exc = NetworkError("too many neighbors", ("neighbors",))
+    assert str(exc.located("f.toml")) == "f.toml: too many neighbors"
+    exc.section, exc.values = "clusters", {"neighbors": 8}
+    assert str(exc.located("f.toml")) == "f.toml: clusters.neighbors = 8: too many neighbors"
+    plain = NetworkError("period broken")
+    plain.section = "leaders"
+    assert str(plain.located("f.toml")) == "f.toml: leaders: period broken"
