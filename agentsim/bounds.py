@@ -191,6 +191,11 @@ def compare(
     return out
 
 
+def _range_reason(value: float, what: str) -> str | None:
+    """Why ``value`` is ``null`` in JSON (beyond the float range), or None when it is finite."""
+    return None if _num(value) is not None else f"{what} exceeds the float range"
+
+
 def summary(
     model: Model,
     x: np.ndarray | None = None,
@@ -222,11 +227,13 @@ def summary(
         "eta_reason": why,
         "lemma2_condition": th.lemma2_condition,
         "lemma2_condition_text": th.condition,
-        "gamma_over_beta": th.gamma_over_beta,
+        "gamma_over_beta": _num(th.gamma_over_beta),
+        "gamma_over_beta_reason": _range_reason(th.gamma_over_beta, "gamma / beta"),
         "gamma_much_greater_than_beta": th.separated,
         "separation_threshold": SEPARATION,
-        "P": th.p_max,
-        "theorem1_residual": th.residual,
+        "P": _num(th.p_max),
+        "theorem1_residual": _num(th.residual),
+        "theorem1_residual_reason": _range_reason(th.residual, "2 P beta / gamma"),
         "applicability": {
             "lemma1": list(th.lemma1),
             "lemma2": th.lemma2,

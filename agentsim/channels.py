@@ -123,6 +123,10 @@ class Channel:
         Where messages land.
     receivers : mapping of int to sequence of int
         ``receivers[s]``: the agents that hear sender ``s`` on this channel.
+    horizon : int, optional
+        The first iteration whose messages no update uses (the run's
+        ``iterations``): a message arriving then or later is counted as sent
+        and in flight but never stored or scheduled.  None: no horizon.
 
     Attributes
     ----------
@@ -139,6 +143,7 @@ class Channel:
         delay: int,
         inboxes: Inboxes,
         receivers: Mapping[int, Sequence[int]],
+        horizon: int | None = None,
     ):
         if delay < 0:
             raise ValueError(f"channel {name!r}: delay must be >= 0 iterations, got {delay!r}")
@@ -161,7 +166,9 @@ class Channel:
         # The usual batch: every sender once, in this order; its fan-out is precomputed.
         self._order = list(receivers)
         self._owner = np.repeat(np.arange(len(counts)), counts)
+        self.horizon = horizon
         self.delivered = 0
+        self._late = 0  # point-to-point messages that arrive at or after the horizon
         self._due: dict[int, list[Message]] = {}
 
     def route(self, sender: int) -> np.ndarray:
@@ -174,10 +181,17 @@ class Channel:
         return self._fanout.get(sender, 0)
 
     def send(self, message: Message) -> None:
-        """Put ``message`` on the channel, for delivery ``delay`` iterations after it was sent."""
-        if message.sender not in self._fanout:
+        """Put ``message`` on the channel, for delivery ``delay`` iterations after it was sent.
+
+        A message arriving at or after the horizon is only counted (in flight forever).
+        """
+        fanout = self._fanout.get(message.sender)
+        if fanout is None:
             raise KeyError(f"channel {self.name!r} has no route from agent {message.sender}")
         arrival = message.sent + self.delay
+        if self.horizon is not None and arrival >= self.horizon:
+            self._late += fanout
+            return
         batch = self._due.get(arrival)
         if batch is None:
             batch = self._due[arrival] = []
@@ -190,9 +204,9 @@ class Channel:
         return self.delivered + self.in_flight()
 
     def in_flight(self) -> int:
-        """Point-to-point messages sent but not yet delivered."""
+        """Point-to-point messages sent but not yet delivered (those past the horizon included)."""
         fanout = self._fanout
-        return sum(fanout[m.sender] for batch in self._due.values() for m in batch)
+        return self._late + sum(fanout[m.sender] for batch in self._due.values() for m in batch)
 
     def _deliver(self, event: Delivery) -> None:
         arrival = int(self.env.now)

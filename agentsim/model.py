@@ -14,6 +14,8 @@ from functools import cached_property
 
 import numpy as np
 
+from agentsim.budget import check_scenario
+from agentsim.errors import NetworkError
 from agentsim.network import Network, build_network, check_assumptions
 from agentsim.scenario import CLUSTER_GRAPHS, LEADER_GRAPHS, Scenario
 from agentsim.scheduler import delay_iterations
@@ -95,7 +97,11 @@ class Model:
 
     @cached_property
     def max_delay(self) -> int:
-        """The longest delay of any term, in iterations: engines keep this many + 1 states."""
+        """The longest delay of any term, in iterations (the true one, however long).
+
+        Engines keep ``min(max_delay, iterations) + 1`` states
+        (:func:`agentsim.engines.base.usable_delays`).
+        """
         return max((*self.cluster_delay, self.leader_delay))
 
 
@@ -114,21 +120,29 @@ def build_model(scenario: Scenario) -> Model:
         :class:`~agentsim.errors.AssumptionWarning` instead).
     NetworkError
         When a random graph cannot be drawn connected.
+    ResourceError
+        When the run would not fit in memory, before anything is drawn
+        (:func:`agentsim.budget.check_scenario`, which also warns
+        :class:`~agentsim.errors.HorizonWarning` for delays beyond the run).
     """
+    check_scenario(scenario)
     rng = np.random.default_rng(scenario.seed)
     network_rng, initial_rng = rng.spawn(2)
     c, lead = scenario.clusters, scenario.leaders
-    network = build_network(
-        c.sizes,
-        c.graph,
-        _params(c, CLUSTER_GRAPHS),
-        c.weights,
-        lead.graph,
-        _params(lead, LEADER_GRAPHS),
-        lead.weights,
-        scenario.time.iterations,
-        network_rng,
-    )
+    try:
+        network = build_network(
+            c.sizes,
+            c.graph,
+            _params(c, CLUSTER_GRAPHS),
+            c.weights,
+            lead.graph,
+            _params(lead, LEADER_GRAPHS),
+            lead.weights,
+            scenario.time.iterations,
+            network_rng,
+        )
+    except NetworkError as exc:  # one line naming the file and the keys to change
+        raise exc.located(scenario.source) from None
     violations = check_assumptions(
         network,
         c.weights,

@@ -22,11 +22,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from fractions import Fraction
 
 import simpy
 from simpy.events import URGENT
 
-__all__ = ["Delivery", "Scheduler", "delay_iterations"]
+__all__ = ["Delivery", "Scheduler", "delay_iterations", "iterations_text"]
 
 #: Relative tolerance within which ``latency / dt`` counts as a whole number.
 EXACT = 1e-9
@@ -41,18 +42,36 @@ def delay_iterations(latency: float, dt: float) -> int:
 
     >>> delay_iterations(10.0, 1.0), delay_iterations(0.3, 0.1), delay_iterations(2.5, 1.0)
     (10, 3, 3)
-    >>> delay_iterations(0.0, 0.5)
-    0
+    >>> delay_iterations(0.0, 0.5), delay_iterations(1e308, 1e-3) > 10**310
+    (0, True)
     """
     if not (latency >= 0 and math.isfinite(latency)):
         raise ValueError(f"latency must be finite and >= 0 seconds, got {latency!r}")
     if not (dt > 0 and math.isfinite(dt)):
         raise ValueError(f"dt must be finite and > 0 seconds, got {dt!r}")
     ratio = latency / dt
+    exact = EXACT
+    if math.isinf(ratio):
+        ratio, exact = Fraction(latency) / Fraction(dt), Fraction(EXACT)
     whole = round(ratio)
-    if abs(ratio - whole) <= EXACT * max(1.0, whole):
+    if abs(ratio - whole) <= exact * max(1, whole):
         return int(whole)
     return math.ceil(ratio)
+
+
+def iterations_text(n: int) -> str:
+    """A count of iterations for messages: exact up to 15 digits, else ``~1.23e+45``.
+
+    Delays can be ints far beyond the float range (:func:`delay_iterations`),
+    which ``f"{n:g}"`` cannot format and ``str`` spells out in hundreds of digits.
+
+    >>> iterations_text(1000), iterations_text(10**15), iterations_text(123 * 10**400)
+    ('1000', '~1.00e+15', '~1.23e+402')
+    """
+    digits = str(n)
+    if len(digits) <= 15:
+        return digits
+    return f"~{digits[0]}.{digits[1:3]}e+{len(digits) - 1}"
 
 
 class Delivery(simpy.events.Event):

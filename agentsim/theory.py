@@ -61,6 +61,7 @@ import networkx as nx
 import numpy as np
 
 from agentsim.model import Model
+from agentsim.scheduler import iterations_text
 from agentsim.weights import weight_problems
 
 __all__ = [
@@ -108,16 +109,68 @@ def second_singular_value(m: np.ndarray) -> float:
     return 0.0 if s <= SINGULAR_TOLERANCE else s
 
 
+#: Entries above this are scaled before squaring or decomposing (their squares overflow).
+HUGE = 1e150
+
+
+def _scale(m: np.ndarray) -> float:
+    """``max |m|`` when it is finite and above :data:`HUGE`, else 1 (no scaling)."""
+    top = float(np.abs(m).max()) if m.size else 0.0
+    return top if HUGE < top < math.inf else 1.0
+
+
 def matrix_norm(m: np.ndarray) -> float:
-    """Spectral norm of an ``(n, dim)`` matrix (0 for ``n = 0``): the ``||X||`` of the bounds."""
+    """Spectral norm of an ``(n, dim)`` matrix (0 for ``n = 0``): the ``||X||`` of the bounds.
+
+    ``nan`` when an entry is NaN, ``inf`` when one is infinite or the norm
+    exceeds the float range; entries near ``1e308`` are scaled first.
+
+    >>> matrix_norm(np.array([[3e300], [4e300]])), matrix_norm(np.array([[np.nan], [1.0]]))
+    (5e+300, nan)
+    """
     m = np.asarray(m, dtype=float)
-    return 0.0 if m.size == 0 else float(np.linalg.norm(m, 2))
+    if m.size == 0:
+        return 0.0
+    if not np.isfinite(m).all():
+        return math.nan if np.isnan(m).any() else math.inf
+    scale = _scale(m)
+    with np.errstate(over="ignore"):
+        return float(np.linalg.norm(m / scale, 2)) * scale if scale != 1.0 else _norm2(m)
+
+
+def _norm2(m: np.ndarray) -> float:
+    return float(np.linalg.norm(m, 2))
 
 
 def spread(m: np.ndarray) -> float:
     """``||X - 1 xbar^T||``, the quantity Lemmas 1 and 2 bound (0 for no rows)."""
     m = np.asarray(m, dtype=float)
-    return 0.0 if m.shape[0] == 0 else matrix_norm(m - m.mean(axis=0))
+    if m.shape[0] == 0:
+        return 0.0
+    return matrix_norm(m - _mean(m))
+
+
+def _mean(m: np.ndarray) -> np.ndarray:
+    """Row mean of ``m``; summed after dividing when the plain sum overflows."""
+    with np.errstate(over="ignore"):
+        mean = m.mean(axis=0)
+    if np.isfinite(m).all() and not np.isfinite(mean).all():
+        mean = (m / m.shape[0]).sum(axis=0)
+    return mean
+
+
+def _vector_norm(v: np.ndarray) -> float:
+    """Euclidean norm of ``v``, scaled first when its squares would overflow."""
+    scale = _scale(v)
+    with np.errstate(over="ignore"):
+        return float(np.linalg.norm(v / scale)) * scale
+
+
+def _largest_row_norm(x: np.ndarray) -> float:
+    """``P = max_i ||x_i||``, scaled first when squares would overflow."""
+    scale = _scale(x)
+    with np.errstate(over="ignore"):
+        return float(np.sqrt(((x / scale) ** 2).sum(axis=1)).max()) * scale
 
 
 def beta_max(delta: float, tau: int) -> float:
@@ -136,7 +189,11 @@ def beta_max(delta: float, tau: int) -> float:
         return 0.0
     if tau == 0:
         return 1.0
-    return -math.expm1(math.log(delta) / tau)
+    try:
+        step = math.log(delta) / tau
+    except OverflowError:  # tau beyond the float range: ln(delta) / tau, through logs
+        step = -math.exp(math.log(-math.log(delta)) - math.log(tau))
+    return -math.expm1(step)
 
 
 def eta(beta: float, delta: float, tau: int) -> float | None:
@@ -156,8 +213,24 @@ def eta(beta: float, delta: float, tau: int) -> float | None:
         return None
     if delta <= 0.0:
         return 1.0 - beta
-    log_term = math.log(delta) + math.log(beta) - tau * math.log1p(-beta)
+    log_term = math.log(delta) + math.log(beta) + _times(tau, -math.log1p(-beta))
     return math.inf if log_term > 700.0 else 1.0 - beta + math.exp(log_term)
+
+
+def _times(n: int, c: float) -> float:
+    """``n * c`` for an int ``n >= 0`` and ``c >= 0``, ``inf`` past the float range.
+
+    Plain ``n * c`` raises OverflowError for an ``n`` beyond the float range
+    (a delay of 1e308 s at dt = 1e-3 s); ``inf * c`` would give ``inf`` even
+    where ``n * c`` is small (``c = 5e-324``), so such ``n`` go through logs.
+    """
+    try:
+        return n * c
+    except OverflowError:
+        if c == 0.0:
+            return 0.0
+        log = math.log(n) + math.log(c)
+        return math.inf if log > 709.0 else math.exp(log)
 
 
 def lemma1_curve(
@@ -254,14 +327,14 @@ def condition_text(beta: float, tau: int, rate: float | None, bmax: float, holds
     """Whether ``beta`` satisfies Lemma 2's condition, in words (``rate`` is eta)."""
     if rate is None:
         return (
-            f"beta = {beta:g} with tau = {tau} iterations leaves eta undefined "
+            f"beta = {beta:g} with tau = {iterations_text(tau)} iterations leaves eta undefined "
             f"(it divides by (1 - beta)^tau = 0); Lemma 2 needs beta < {bmax:.4g}"
         )
     verb = "satisfies" if holds else "violates"
     if tau == 0:
         need = "eta = 1 - beta (1 - delta_C) < 1 (tau = 0: any beta in (0, 1] if delta_C < 1)"
     else:
-        need = f"beta < {bmax:.4g} = 1 - exp(-ln(1/delta_C)/tau), tau = {tau}"
+        need = f"beta < {bmax:.4g} = 1 - exp(-ln(1/delta_C)/tau), tau = {iterations_text(tau)}"
     return f"beta = {beta:g} {verb} Lemma 2's condition {need}"
 
 
@@ -305,23 +378,25 @@ def analyse(model: Model) -> Theory:
     )
     tau = model.leader_delay
     rate = eta(model.beta, delta, tau)
-    holds = rate is not None and rate < 1.0
+    # eta < 1 is the same as beta < beta_max; for beta below ~1e-16 eta rounds to 1.0,
+    # where only the second form still tells (the rounded eta bounds all the same).
     bmax = beta_max(delta, tau)
+    holds = rate is not None and (rate < 1.0 or (rate == 1.0 and model.beta < bmax))
     x0 = model.initial
-    p_max = float(np.sqrt((x0**2).sum(axis=1)).max())
+    p_max = _largest_row_norm(x0)
     norms, lags = [], []
     for a in range(net.n_clusters):
         xf = x0[net.followers(a)]
         norms.append(matrix_norm(xf))
-        lag = xf.mean(axis=0) - x0[net.leaders[a]] if len(xf) else np.zeros(model.dim)
-        lags.append(float(np.linalg.norm(lag)))
+        lag = _mean(xf) - x0[net.leaders[a]] if len(xf) else np.zeros(model.dim)
+        lags.append(_vector_norm(lag))
 
     leader_problem = _leader_problem(model, used)
     lemma2 = leader_problem
     if lemma2 is None and model.leader_self_delay != model.leader_delay:
         lemma2 = (
-            f"self_term = 'fresh' with tau = {tau} iterations; Lemma 2 analyses Eq. (3), "
-            "whose self term is x_l(k - tau)"
+            f"self_term = 'fresh' with tau = {iterations_text(tau)} iterations; Lemma 2 "
+            "analyses Eq. (3), whose self term is x_l(k - tau)"
         )
     if lemma2 is None and not holds:
         lemma2 = f"{condition_text(model.beta, tau, rate, bmax, holds)}, delta_C = {delta:.4g}"
@@ -373,16 +448,31 @@ def _which(reasons: tuple[str | None, ...]) -> str:
     return text if bad is None else f"{text}; {NA}{bad}"
 
 
+#: Per-cluster values listed one by one up to this many clusters, summarised beyond.
+LISTED = 8
+
+
+def _listed(values: tuple[float, ...]) -> str:
+    """``"0.1, 0.2"``; beyond :data:`LISTED` values, ``"0.1 to 0.9 over 125 clusters"``."""
+    if len(values) <= LISTED:
+        return ", ".join(f"{v:.4g}" for v in values)
+    low, high = min(values), max(values)
+    if low == high:
+        return f"{low:.4g} in all {len(values)} clusters"
+    return f"{low:.4g} to {high:.4g} over {len(values)} clusters"
+
+
 def describe(th: Theory) -> list[str]:
     """What the theory says for a model, one line per quantity (printed by ``agentsim check``)."""
-    sig = ", ".join(f"{s:.4g}" for s in th.sigma)
+    sig = _listed(th.sigma)
     rate = "undefined" if th.eta is None else f"{th.eta:.6g}"
     sep = "holds" if th.separated else "does not hold"
     return [
         f"sigma_a    {sig}: second largest singular value of each W_a (followers' mixing)",
         f"delta_C    {th.delta_c:.4g}: largest second singular value of V(k) over the "
         f"{th.graphs_used} leader graph(s) used (Eq. (5))",
-        f"beta_max   {th.beta_max:.4g}: Lemma 2 needs 0 < beta < beta_max for tau = {th.tau} "
+        f"beta_max   {th.beta_max:.4g}: Lemma 2 needs 0 < beta < beta_max for tau = "
+        f"{iterations_text(th.tau)} "
         "iterations",
         f"Lemma 2    {th.condition}",
         f"eta        {rate}: leaders' rate, ||X_l(k) - 1 xbar_l(k)^T|| <= 2 eta^k ||X_l(0)||",

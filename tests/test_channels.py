@@ -303,3 +303,28 @@ def test_channel_keeps_its_parameters(inboxes):
     ch = Channel(env, "leaders", 2.5, 3, inboxes, {0: [1, 3]})
     assert (ch.name, ch.latency, ch.delay) == ("leaders", 2.5, 3)
     assert ch.route(0).tolist() == [inboxes.slot(1, 0), inboxes.slot(3, 0)]
+
+
+# The horizon: messages no update will use are counted, never stored
+
+
+def test_a_message_arriving_at_or_after_the_horizon_is_counted_but_never_scheduled(inboxes):
+    env = simpy.Environment()
+    scheduled = count_deliveries(env)
+    channel = Channel(env, "leaders", 3.0, 3, inboxes, {0: [1, 3]}, horizon=5)
+    channel.send(msg(0, 1, 7.0, 7.5))  # arrives at 4 < 5: scheduled
+    channel.send(msg(0, 2, 8.0, 8.5))  # arrives at 5: no update uses it
+    channel.send(msg(0, 4, 9.0, 9.5))  # arrives at 7
+    assert scheduled == [(0, 4)]
+    assert channel.in_flight() == 3 * 2 and channel.sent == 6
+    env.run()
+    assert channel.delivered == 2 and channel.in_flight() == 4 and channel.sent == 6
+    assert inboxes.state[inboxes.slot(1, 0)].tolist() == [7.0, 7.5]
+
+
+def test_without_a_horizon_every_message_is_scheduled(inboxes):
+    env = simpy.Environment()
+    scheduled = count_deliveries(env)
+    channel = Channel(env, "leaders", 3.0, 3, inboxes, {0: [1, 3]})
+    channel.send(msg(0, 10**6, 1.0, 2.0))
+    assert scheduled == [(0, 10**6 + 3)] and channel.in_flight() == 2

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from agentsim import build_model, load_scenario, parse_scenario, simulate
+from agentsim.errors import HorizonWarning
 from agentsim.sinks import Sink
 
 SCENARIOS = Path(__file__).resolve().parent.parent / "scenarios"
@@ -244,3 +246,71 @@ def test_record_every_thins_the_trajectory_but_not_the_measures(engine):
     for name in ("intra", "leaders", "global"):
         np.testing.assert_array_equal(b.measures.values[name], a.measures.values[name])
     assert b.times() == a.times()
+
+
+# Delays beyond the horizon (issue 9): buffers sized by what the run can use
+
+
+def horizon_model(iterations: int, leader: float, cluster: float, self_term: str):
+    data = small(
+        time={"iterations": iterations},
+        clusters={"count": 3, "size": 4, "graph": "path", "latency": cluster},
+        leaders={"graph": "path", "latency": leader},
+        algorithm={"self_term": self_term},
+    )
+    with pytest.warns(HorizonWarning):
+        return build_model(parse_scenario(data))
+
+
+@pytest.mark.parametrize("self_term", ["delayed", "fresh"])
+@pytest.mark.parametrize(
+    ("leader", "cluster"), [(12, 1), (120, 2), (1e9, 12), (12, 1e12), (1e9, 1e9)]
+)
+def test_delays_at_or_beyond_the_horizon_give_identical_trajectories(self_term, leader, cluster):
+    """A delay of exactly ``iterations`` and a longer one both mean: only x(0) is ever heard."""
+    at_horizon = horizon_model(12, min(leader, 12), min(cluster, 12), self_term)
+    beyond = horizon_model(12, leader, cluster, self_term)
+    assert beyond.leader_delay == int(leader) and beyond.cluster_delay == (int(cluster),) * 3
+    expect = reference(at_horizon)
+    for engine in ("des", "matrix"):
+        a, b = simulate(at_horizon, engine), simulate(beyond, engine)
+        assert a.x.tobytes() == b.x.tobytes(), engine
+        np.testing.assert_allclose(b.x, expect, rtol=0, atol=AGREE)
+        np.testing.assert_allclose(b.x, reference(beyond), rtol=0, atol=AGREE)
+    assert simulate(beyond, "des").messages == simulate(at_horizon, "des").messages
+
+
+def test_a_delay_beyond_the_horizon_is_not_the_same_as_one_inside_it():
+    """The cap is at ``iterations``, not below: one iteration less changes the run."""
+    data = small(time={"iterations": 12}, leaders={"graph": "path", "latency": 11.0})
+    inside = build_model(parse_scenario(data))
+    beyond = horizon_model(12, 1e9, 0, "delayed")
+    assert simulate(inside, "des").x.tobytes() != simulate(beyond, "des").x.tobytes()
+
+
+@pytest.mark.parametrize("engine", ["des", "matrix"])
+def test_a_billion_iterations_of_delay_allocates_a_ring_of_the_horizon(engine):
+    """``leaders.latency = 1e9`` with 50 iterations: the ring keeps 51 states, not 1e9 + 1.
+
+    A ring of ``max_delay + 1`` would be 8 GB of states (des) or of references (matrix).
+    """
+    model = horizon_model(50, 1e9, 0, "delayed")
+    assert model.max_delay == 10**9
+    tracemalloc.start()
+    try:
+        result = simulate(model, engine)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert result.x.shape == (51, model.network.n_agents, 1)
+    assert peak < 20e6
+
+
+def test_messages_past_the_horizon_count_as_in_flight_and_are_never_scheduled():
+    model = horizon_model(10, 1e9, 0, "delayed")
+    result = simulate(model, "des")
+    # 3 clusters of a leader and 3 followers on a path: 4 + 3 messages each per iteration;
+    # leaders on a path: 4 directed links.  None of the leaders' messages arrives.
+    assert result.messages["sent"] == 10 * (3 * 7 + 4)
+    assert result.messages["delivered"] == 10 * 3 * 7
+    assert result.messages["in_flight"] == 10 * 4

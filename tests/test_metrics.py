@@ -265,3 +265,15 @@ def test_cluster_intra_is_each_clusters_own_disagreement():
     m.record(0, np.array([[0.0], [2.0], [-3.0], [5.0], [4.0]]))
     np.testing.assert_array_equal(m.cluster_intra[0], [3.0, 1.0])
     assert m.values["intra"][0] == 3.0
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
+def test_measures_of_states_near_the_float_limit_are_inf_not_an_error():
+    """|1e308 - (-1e308)| exceeds the float range: the measures say inf, never agreement."""
+    m = Measures(np.array([0, 0, 1, 1]), np.array([0, 2]), 1)
+    x = np.array([[1e308], [-1e308], [1e308], [1e308]])
+    m.record(0, x)
+    now = m.record(1, x)
+    assert now == {"intra": math.inf, "leaders": 0.0, "global": math.inf}
+    assert m.times(1e308) == {"intra": None, "leaders": 0, "global": None}
+    assert global_disagreement(np.array([[1e308, 0.0], [-1e308, 0.0]])) == math.inf

@@ -222,3 +222,32 @@ def test_delivery_is_urgent_against_a_normal_event_scheduled_earlier():
     Delivery(env, 2, lambda _e: order.append("delivery"))
     env.run()
     assert order == ["delivery", "timeout"]
+
+
+# Delays whose ratio overflows the float range (issue 9)
+
+
+@pytest.mark.parametrize(
+    ("latency", "dt"), [(1e308, 1e-3), (10.0, 5e-324), (1.7976931348623157e308, 5e-324)]
+)
+def test_a_ratio_beyond_the_float_range_is_the_exact_ceiling(latency, dt):
+    from fractions import Fraction
+
+    d = delay_iterations(latency, dt)
+    exact = Fraction(latency) / Fraction(dt)
+    # The ceiling, or a whole number within the relative EXACT of the ratio (as below the range).
+    assert type(d) is int
+    assert d == math.ceil(exact) or abs(exact - d) <= Fraction(scheduler_module.EXACT) * d
+    assert d > 2**1024  # past any float
+
+
+def test_an_exact_multiple_beyond_the_float_range_maps_exactly():
+    dt = 2.0**-1074  # 5e-324, the smallest positive float
+    assert delay_iterations(2.0**100, dt) == 2**1174
+    assert delay_iterations(2.0**100 * (1 + 2**-52), dt) == 2**1174 + 2**1122
+
+
+def test_iterations_text_is_exact_up_to_15_digits_then_short():
+    assert scheduler_module.iterations_text(10**15 - 1) == "999999999999999"
+    assert scheduler_module.iterations_text(10**15) == "~1.00e+15"
+    assert scheduler_module.iterations_text(987 * 10**600) == "~9.87e+602"

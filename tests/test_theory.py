@@ -487,3 +487,87 @@ def test_summary_json_carries_the_theory(tmp_path, capsys, beta):
         assert th["lemma2_condition"] and th["eta_reason"] is None
         assert all(b["held"] for b in th["bounds"].values() if b["applicable"])
         assert th["bounds"]["global"]["applicable"]
+
+
+# Extreme values (issue 9): no traceback, no inf or NaN in summary.json
+
+
+@pytest.mark.parametrize("tau", [10**9, 10**311], ids=["1e9", "1e311"])
+def test_beta_max_and_eta_for_a_delay_beyond_the_float_range(tau):
+    bmax = T.beta_max(0.5, tau)
+    expect = math.exp(math.log(math.log(2)) - math.log(tau))  # ln 2 / tau
+    assert 0 < bmax < 1e-8 and bmax == pytest.approx(expect, rel=1e-9)
+    assert T.eta(0.1, 0.5, tau) == math.inf  # (1 - beta)^tau underflows: eta is huge
+    # beta far below beta_max: (1 - beta)^tau ~ 1, eta = 1 - beta/2 to rounding, never inf.
+    assert T.eta(bmax * 1e-6, 0.5, tau) <= 1.0
+
+
+def test_eta_and_beta_max_of_tau_and_beta_at_the_float_limits():
+    assert T.eta(5e-324, 0.5, 10**9) <= 1.0
+    assert T.eta(5e-324, 0.0, 10**400) == 1.0
+    assert T.beta_max(0.5, 2**2000) == 0.0  # ln 2 / tau underflows: no step is small enough
+    assert T.beta_max(1e-300, 10**400) == 0.0
+
+
+def test_lemma_2_holds_for_a_tiny_beta_although_eta_rounds_to_one():
+    """beta = 5e-324 < beta_max: eta = 1 - beta (1 - delta) is below 1, if not in floats."""
+    model = model_of(explicit([1.0, 2.0, 3.0, 4.0, 5.0, 6.0], algorithm={"beta": 5e-324}))
+    th = T.analyse(model)
+    assert th.eta == 1.0 and th.lemma2_condition and th.lemma2 is None
+    assert T.lemma2_warning(th) is None
+
+
+@pytest.mark.parametrize(
+    "over",
+    [
+        ["leaders.latency=1e308", "time.dt=1e-3"],
+        ["time.dt=5e-324"],
+        ["algorithm.beta=5e-324"],
+        ["algorithm.gamma=5e-324"],
+        ["algorithm.beta=1e-300", "leaders.latency=1e12"],
+    ],
+)
+@pytest.mark.filterwarnings("ignore::agentsim.errors.HorizonWarning")
+def test_theory_of_extreme_values_is_json_ready(over):
+    model = model_of(explicit([1.0, 2.0, 3.0, 4.0, 5.0, 6.0]), over)
+    th = T.analyse(model)
+    assert all(len(line) < 400 for line in T.describe(th))
+    text = json.dumps(B.summary(model, simulate(model, "matrix").x), allow_nan=False)
+    assert "tau_iterations" in text
+
+
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the measures' differences overflow
+def test_initial_values_near_the_float_limit_give_finite_norms_where_they_exist():
+    big = 1e308
+    values = [big, -big, big, big, -big, big]
+    model = model_of(explicit(values, algorithm={"gamma": 0.01, "beta": 0.2}))
+    th = T.analyse(model)
+    assert th.p_max == big and th.leaders_norm0 == pytest.approx(math.sqrt(2) * big)
+    assert th.followers_norm0 == (pytest.approx(math.sqrt(2) * big),) * 2
+    assert th.residual == math.inf  # 2 P beta / gamma = 4e309
+    data = B.summary(model, simulate(model, "des").x)
+    json.dumps(data, allow_nan=False)
+    assert data["P"] == big and data["theorem1_residual"] is None
+    assert "exceeds the float range" in data["theorem1_residual_reason"]
+
+
+def test_matrix_norm_and_spread_of_huge_and_non_finite_entries():
+    assert T.matrix_norm(np.array([[3e307], [4e307]])) == pytest.approx(5e307)
+    assert T.matrix_norm(np.array([[1e308], [1e308]])) == pytest.approx(math.sqrt(2) * 1e308)
+    assert T.matrix_norm(np.array([[1.5e308], [1.5e308]])) == math.inf  # beyond the range
+    assert math.isnan(T.matrix_norm(np.array([[np.nan], [1.0]])))
+    assert T.matrix_norm(np.array([[np.inf], [1.0]])) == math.inf
+    assert T.spread(np.array([[1.5e308], [1.5e308]])) == 0.0  # the plain mean overflows
+    assert T.spread(np.array([[1e308], [-1e308]])) == pytest.approx(math.sqrt(2) * 1e308)
+    assert T.spread(np.array([[1.5e308], [-1.5e308]])) == math.inf
+
+
+def test_describe_summarises_many_clusters_in_one_short_line():
+    few = T.describe(T.analyse(model_of(explicit([1.0, 2.0, 3.0, 4.0, 5.0, 6.0]))))[0]
+    assert few.startswith("sigma_a    0, 0:")  # two followers: W_a = J / 2
+    many = model_of({"clusters": {"count": 40, "size": 4, "graph": "path", "latency": 0.0}})
+    line = T.describe(T.analyse(many))[0]
+    assert line.startswith("sigma_a    0.6667 in all 40 clusters:") and len(line) < 150
+    mixed = {"count": 9, "sizes": [2, 4, 4, 4, 4, 4, 4, 4, 4], "graph": "path", "latency": 0.0}
+    line = T.describe(T.analyse(model_of({"clusters": mixed})))[0]
+    assert line.startswith("sigma_a    0 to 0.6667 over 9 clusters:")

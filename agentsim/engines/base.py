@@ -1,4 +1,4 @@
-"""What both engines share: recording a run as it goes, and its result."""
+"""What both engines share: the delays they use, recording a run as it goes, and its result."""
 
 from __future__ import annotations
 
@@ -11,7 +11,48 @@ from agentsim.metrics import Measures
 from agentsim.model import Model
 from agentsim.sinks import Sink
 
-__all__ = ["Recorder", "Result"]
+__all__ = ["Delays", "Recorder", "Result", "usable_delays"]
+
+
+@dataclass(frozen=True)
+class Delays:
+    """The delays an engine simulates, in iterations, each capped at the run's ``iterations``.
+
+    With updates ``k = 0 .. iterations - 1``, a term ``x(k - d)`` with
+    ``d >= iterations`` always reads ``t <= -1``, the initial value, and so
+    does ``x(k - iterations)``: capping changes no state, and no buffer needs
+    more than ``iterations + 1`` slots however long the latency.  The model
+    keeps the true delays (:attr:`~agentsim.model.Model.leader_delay`, ...).
+
+    Attributes
+    ----------
+    cluster, cluster_self : tuple of int
+        ``min(d_a, iterations)`` and ``min(s_a, iterations)`` of each cluster.
+    leader, leader_self : int
+        ``min(d_C, iterations)`` and ``min(s_C, iterations)``.
+    ring : int
+        States a history ring keeps: the longest capped delay + 1.
+    """
+
+    cluster: tuple[int, ...]
+    cluster_self: tuple[int, ...]
+    leader: int
+    leader_self: int
+
+    @property
+    def ring(self) -> int:
+        return max((*self.cluster, self.leader)) + 1
+
+
+def usable_delays(model: Model) -> Delays:
+    """``model``'s delays capped at its horizon (see :class:`Delays`)."""
+    cap = model.iterations
+    return Delays(
+        cluster=tuple(min(d, cap) for d in model.cluster_delay),
+        cluster_self=tuple(min(s, cap) for s in model.cluster_self_delay),
+        leader=min(model.leader_delay, cap),
+        leader_self=min(model.leader_self_delay, cap),
+    )
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,10 @@ followers) travel on one :class:`~agentsim.channels.Channel` per distinct
 ``tau_a``: clusters with the same latency share a medium, so a delivery
 event serves all of them.  Leader links (each leader to every leader it is
 ever linked to) travel on their own channel, with latency ``tau``.
+
+Delays are capped at the horizon (:func:`~agentsim.engines.base.usable_delays`):
+the history ring keeps ``min(max delay, iterations) + 1`` states, and a channel
+stores no message that would arrive after the last update (it counts it in flight).
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import simpy
 
 from agentsim.agents import Agent, FollowerRule, LeaderRule
 from agentsim.channels import Channel, Inboxes
-from agentsim.engines.base import Recorder, Result
+from agentsim.engines.base import Delays, Recorder, Result, usable_delays
 from agentsim.model import Model
 from agentsim.scheduler import Scheduler
 from agentsim.sinks import Sink
@@ -75,31 +79,33 @@ def run(model: Model, sink: Sink | None = None) -> Result:
     off, diagonal = _mixing(model)
     senders, cluster_receivers, leader_receivers = _wiring(model, off)
     inboxes = Inboxes(senders, model.initial)
+    delays = usable_delays(model)
+    horizon = model.iterations
     by_latency: dict[float, list[int]] = {}
     for a, latency in enumerate(model.cluster_latency):
         by_latency.setdefault(latency, []).append(a)
     cluster_channels: list[Channel] = [None] * net.n_clusters  # type: ignore[list-item]
     for latency, clusters in by_latency.items():
         receivers = {s: rx for a in clusters for s, rx in cluster_receivers[a].items()}
-        delay = model.cluster_delay[clusters[0]]
+        delay = delays.cluster[clusters[0]]
         name = f"clusters at {latency:g} s"
-        channel = Channel(env, name, latency, delay, inboxes, receivers)
+        channel = Channel(env, name, latency, delay, inboxes, receivers, horizon)
         for a in clusters:
             cluster_channels[a] = channel
     leader_channel = Channel(
-        env, "leaders", model.leader_latency, model.leader_delay, inboxes, leader_receivers
+        env, "leaders", model.leader_latency, delays.leader, inboxes, leader_receivers, horizon
     )
-    followers, rule = _follower_rule(model, inboxes, off, diagonal)
+    followers, rule = _follower_rule(model, delays, inboxes, off, diagonal)
     leader_rule = LeaderRule(
         leaders,
         net.leader_matrices,
         net.schedule.at,
-        model.leader_self_delay,
+        delays.leader_self,
         model.beta,
         inboxes,
     )
 
-    ring = model.max_delay + 1
+    ring = delays.ring
     history = np.empty((ring, net.n_agents, model.dim))
     history[:] = model.initial
 
@@ -132,7 +138,7 @@ def run(model: Model, sink: Sink | None = None) -> Result:
 
 
 def _follower_rule(
-    model: Model, inboxes: Inboxes, off: sp.csr_array, diagonal: np.ndarray
+    model: Model, delays: Delays, inboxes: Inboxes, off: sp.csr_array, diagonal: np.ndarray
 ) -> tuple[np.ndarray, FollowerRule]:
     """Eq. (1) for every follower of every cluster, over the inbox layout."""
     net = model.network
@@ -147,7 +153,7 @@ def _follower_rule(
         )
         for i in ids.tolist()
     ]
-    self_delays = np.asarray(model.cluster_self_delay)[net.cluster[ids]]
+    self_delays = np.asarray(delays.cluster_self)[net.cluster[ids]]
     leader_of = net.leaders[net.cluster[ids]]
     rule = FollowerRule(ids, weights, diagonal[ids], self_delays, leader_of, model.gamma, inboxes)
     return ids, rule

@@ -1,6 +1,7 @@
 """The matrix engine: the same model as a vectorised recursion (Eq. (3) and its follower twin).
 
-States live in a ring of ``max delay + 1`` arrays of shape ``(N, dim)``;
+States live in a ring of ``min(max delay, iterations) + 1`` arrays of shape ``(N, dim)``
+(the delays capped at the horizon, :func:`~agentsim.engines.base.usable_delays`);
 slot ``k % H`` holds ``x(k)`` and, before it is first written, ``x(0)``, which is
 the model's value of ``x(t)`` for ``t <= 0``.  Each iteration's new state is a
 fresh array put in its slot, never written in place, so no slot is shared.
@@ -13,14 +14,16 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from agentsim.engines.base import Recorder, Result
+from agentsim.engines.base import Delays, Recorder, Result, usable_delays
 from agentsim.model import Model
 from agentsim.sinks import Sink
 
 __all__ = ["run"]
 
 
-def _follower_groups(model: Model) -> list[tuple[int, int, sp.csr_array, np.ndarray | None]]:
+def _follower_groups(
+    model: Model, delays: Delays
+) -> list[tuple[int, int, sp.csr_array, np.ndarray | None]]:
     """Eq. (1) as ``A @ x(k - d) + b * x(k - s)`` per distinct ``(d, s)`` of the clusters.
 
     ``A`` is ``(N, N)`` and zero outside the group's follower rows:
@@ -34,12 +37,9 @@ def _follower_groups(model: Model) -> list[tuple[int, int, sp.csr_array, np.ndar
     diag = w.diagonal()
     leader_of = net.leaders[net.cluster]
     groups = []
-    for d, s in sorted(set(zip(model.cluster_delay, model.cluster_self_delay, strict=True))):
-        clusters = [
-            a
-            for a in range(net.n_clusters)
-            if (model.cluster_delay[a], model.cluster_self_delay[a]) == (d, s)
-        ]
+    pairs = list(zip(delays.cluster, delays.cluster_self, strict=True))
+    for d, s in sorted(set(pairs)):
+        clusters = [a for a in range(net.n_clusters) if pairs[a] == (d, s)]
         rows = np.concatenate([net.followers(a) for a in clusters]).astype(int)
         if not rows.size:
             continue
@@ -61,12 +61,13 @@ def run(model: Model, sink: Sink | None = None) -> Result:
     recorder = Recorder(model, "matrix", sink)
     recorder.record(0, model.initial)
 
-    ring = model.max_delay + 1
+    delays = usable_delays(model)
+    ring = delays.ring
     buf = [model.initial.astype(float)] * ring  # row k % ring is x(k); x(0) until written
-    groups = _follower_groups(model)
+    groups = _follower_groups(model, delays)
     v_diag = [v.diagonal()[:, None] for v in net.leader_matrices]
     v_off = [(v - sp.diags_array(v.diagonal())).tocsr() for v in net.leader_matrices]
-    d_c, s_c = model.leader_delay, model.leader_self_delay
+    d_c, s_c = delays.leader, delays.leader_self
     b = model.beta
 
     for k in range(model.iterations):

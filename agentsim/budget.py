@@ -1,0 +1,457 @@
+"""What a run can use: delays beyond its horizon, and the memory it would need.
+
+Both are decided from the :class:`~agentsim.scenario.Scenario` alone, before any
+network is drawn, so that ``agentsim check`` says what ``agentsim run`` would hit:
+
+- :func:`horizon_warnings`: a delay of ``d >= iterations`` iterations means no
+  message on those links arrives before the last update (updates are
+  ``k = 0 .. iterations - 1``); the run is still exact, it just never hears them.
+- :func:`estimate` and :func:`check_memory`: the bytes a run would hold at its
+  peak, by part, against the memory available (:func:`available_memory`); a run
+  that cannot fit is a :class:`~agentsim.errors.ResourceError` naming the key
+  that dominates.
+
+The estimate is deliberately rough (within a factor of about two) and errs high.
+Arrays are counted exactly; Python objects by the per-agent, per-edge and
+per-message constants below, measured with :mod:`tracemalloc`.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import warnings
+from collections import Counter
+from dataclasses import dataclass
+
+from agentsim.errors import HorizonWarning, ResourceError, toml_value
+from agentsim.scenario import Scenario
+from agentsim.scheduler import delay_iterations
+from agentsim.scheduler import iterations_text as _count
+
+__all__ = [
+    "ENGINES",
+    "Estimate",
+    "Part",
+    "available_memory",
+    "check_memory",
+    "check_scenario",
+    "estimate",
+    "horizon_warnings",
+]
+
+#: Bytes of one float64 component of a state.
+FLOAT = 8
+#: Engines the estimate knows; ``None`` in :func:`estimate` means the larger of the two.
+ENGINES = ("des", "matrix")
+
+# The constants below were measured on the code of this module's commit with
+# tracemalloc (peak traced bytes of ``simulate`` on a built model, Python 3.12,
+# numpy 2), then fitted as a * agents + b * edges: ring follower graphs
+# (1 edge per agent) and complete ones (39 edges per agent), 4,000 and 40,000
+# agents in clusters of 80, 2 iterations, no delay; and one cluster of 1,000 and
+# 2,000 followers, complete and geometric (1-4 M edges).  Rounded up.
+#: Python objects per agent of the des engine (SimPy process, Agent, routes): measured ~1,250.
+DES_AGENT_BYTES = 1_300
+#: Per follower-graph edge of the des engine (wiring lists, weight dicts, CSR): measured ~560-585.
+DES_EDGE_BYTES = 600
+#: Per agent of the matrix engine (index arrays, sparse rows): measured ~190.
+MATRIX_AGENT_BYTES = 200
+#: Per follower-graph edge of the matrix engine (the sparse mixing matrices): measured ~136.
+MATRIX_EDGE_BYTES = 150
+#: Per edge while drawing the network (networkx graph of a cluster, edge arrays): measured
+#: ~100-140 for clusters of 80, ~215 (complete) to ~270 (geometric) for one large cluster.
+BUILD_EDGE_BYTES = 280
+#: Per agent while drawing the network (index arrays, positions): measured ~90.
+BUILD_AGENT_BYTES = 100
+#: Per message in flight in the des engine (a Message tuple, a numpy view of a ring row,
+#: its batch slot): measured ~180-200 from runs of 4,000 agents with delays of 10 and 50.
+MESSAGE_BYTES = 200
+#: Temporary ``(N, dim)`` arrays an engine's update step holds besides its history.
+WORK_STATES = 3
+
+
+def _bytes(n: float) -> str:
+    """``1.23e9`` bytes as ``"1.23 GB"`` (decimal units)."""
+    if n >= 1e27:
+        return f"{n:.3g} B"
+    units = (("YB", 1e24), ("ZB", 1e21), ("EB", 1e18), ("PB", 1e15), ("TB", 1e12), ("GB", 1e9))
+    for unit, size in (*units, ("MB", 1e6), ("kB", 1e3)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{int(n)} B"
+
+
+@dataclass(frozen=True)
+class Part:
+    """One part of a run's memory: its bytes, what it holds, and the key that sizes it.
+
+    Attributes
+    ----------
+    name : str
+        Short name, e.g. ``"trajectory"``.
+    bytes : int
+    what : str
+        What it holds, for messages: ``"trajectory of 1000001 x 60 states of dim 1"``.
+    key : str
+        The dotted scenario key whose value dominates this part.
+    value : object
+        That key's value.
+    advice : str
+        What to change, e.g. ``"lower time.iterations or raise time.record_every"``.
+    """
+
+    name: str
+    bytes: int
+    what: str
+    key: str
+    value: object
+    advice: str
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """Bytes a run would hold at its peak, by part, for one engine (or the larger of both).
+
+    Attributes
+    ----------
+    engine : str
+        ``"des"`` or ``"matrix"``.
+    parts : tuple of Part
+    """
+
+    engine: str
+    parts: tuple[Part, ...]
+
+    @property
+    def total(self) -> int:
+        return sum(p.bytes for p in self.parts)
+
+    @property
+    def dominant(self) -> Part:
+        """The largest part."""
+        return max(self.parts, key=lambda p: p.bytes)
+
+
+@dataclass(frozen=True)
+class _Sizes:
+    """The numbers an estimate is made of, all exact Python ints."""
+
+    n: int  # agents
+    r: int  # clusters
+    dim: int
+    iterations: int
+    recorded: int  # states the trajectory keeps
+    delays: tuple[int, ...]  # d_a per cluster, capped at the horizon
+    leader_delay: int  # d_C, capped
+    follower_edges: int
+    leader_links: int  # directed leader-to-leader links of the union graph
+
+
+def _agents_key(s: Scenario) -> tuple[str, object]:
+    """The key whose value a count of agents scales with."""
+    c = s.clusters
+    big = max(c.sizes)
+    if len(set(c.sizes)) == 1:
+        return ("clusters.size", big) if big >= c.count else ("clusters.count", c.count)
+    return ("clusters.count", c.count) if c.count >= big else _largest_cluster_key(s)
+
+
+def _largest_cluster_key(s: Scenario) -> tuple[str, object]:
+    c = s.clusters
+    if len(set(c.sizes)) == 1:
+        return "clusters.size", c.sizes[0]
+    a = max(range(c.count), key=lambda i: c.sizes[i])
+    return f"clusters.sizes[{a}]", c.sizes[a]
+
+
+def _follower_edges(s: Scenario, n: int, a: int) -> int:
+    """Edges of a follower graph over ``n`` followers (pessimistic for random kinds)."""
+    c = s.clusters
+    pairs = n * (n - 1) // 2
+    if c.graph == "ring":
+        return min(n * c.neighbors // 2, pairs)
+    if c.graph == "path":
+        return max(n - 1, 0)
+    if c.graph == "erdos_renyi":
+        return math.ceil((c.p or 1.0) * pairs)
+    if c.graph == "edges":
+        return len(c.edges[a]) if c.edges else 0
+    return pairs  # complete, geometric (at worst complete)
+
+
+def _leader_edges(s: Scenario) -> int:
+    """Undirected edges of the union of the leader graphs (at most every pair)."""
+    r, kind = s.clusters.count, s.leaders.graph
+    pairs = r * (r - 1) // 2
+    static = {"complete": pairs, "ring": r if r > 2 else r - 1, "path": r - 1, "star": r - 1}
+    if kind in static:
+        return max(static[kind], 0)
+    if kind == "edges":
+        return len(s.leaders.edges or ())
+    if kind == "switching":
+        return min(sum(static.get(g, pairs) for g in s.leaders.graphs or ()), pairs)
+    return pairs  # random: over enough draws, any pair
+
+
+def _sizes(s: Scenario) -> _Sizes:
+    c, it = s.clusters, s.time.iterations
+    every = s.time.record_every
+    recorded = it // every + 1 + (1 if it % every else 0)
+    capped = tuple(min(delay_iterations(lat, s.time.dt), it) for lat in c.latency)
+    edges = 0
+    for (size, a), times in Counter(
+        (size, a if c.graph == "edges" else 0) for a, size in enumerate(c.sizes)
+    ).items():
+        edges += times * _follower_edges(s, size - 1, a)
+    return _Sizes(
+        n=sum(c.sizes),
+        r=c.count,
+        dim=s.initial.dim,
+        iterations=it,
+        recorded=recorded,
+        delays=capped,
+        leader_delay=min(delay_iterations(s.leaders.latency, s.time.dt), it),
+        follower_edges=edges,
+        leader_links=2 * _leader_edges(s),
+    )
+
+
+def _states_part(
+    s: Scenario,
+    z: _Sizes,
+    name: str,
+    rows: int,
+    rows_key: tuple[str, object],
+    what: str,
+    advice: str,
+) -> Part:
+    """``rows x N x dim`` floats, keyed by the largest of the three factors."""
+    agents_key = _agents_key(s)
+    factors = [(rows, rows_key, advice), (z.n, agents_key, f"lower {agents_key[0]}")]
+    factors.append((z.dim, ("initial.dim", z.dim), "lower initial.dim"))
+    _, (key, value), why = max(factors, key=lambda f: f[0])
+    text = f"{what} of {_count(rows)} x {_count(z.n)} states of dim {_count(z.dim)}"
+    return Part(name, rows * z.n * z.dim * FLOAT, text, key, value, why)
+
+
+def _delay_key(s: Scenario, z: _Sizes) -> tuple[str, object]:
+    """The latency key of the longest (capped) delay."""
+    if z.leader_delay >= max(z.delays):
+        return "leaders.latency", s.leaders.latency
+    lat = s.clusters.latency
+    if len(set(lat)) == 1:
+        return "clusters.latency", lat[0]
+    a = max(range(len(z.delays)), key=lambda i: z.delays[i])
+    return f"clusters.latency[{a}]", lat[a]
+
+
+def _common_parts(s: Scenario, z: _Sizes) -> list[Part]:
+    it_key = ("time.iterations", z.iterations)
+    parts = [
+        _states_part(
+            s,
+            z,
+            "trajectory",
+            z.recorded,
+            it_key,
+            "trajectory",
+            "lower time.iterations or raise time.record_every",
+        ),
+        _states_part(s, z, "initial", 1, it_key, "initial values", "lower time.iterations"),
+    ]
+    series = 3 + z.r  # intra, leaders, global, and intra of each cluster
+    by_iterations = z.iterations + 1 >= series
+    key, value = it_key if by_iterations else ("clusters.count", z.r)
+    parts.append(
+        Part(
+            "measures",
+            (z.iterations + 1) * series * FLOAT + 2 * z.iterations * FLOAT,
+            f"measures of {_count(z.iterations + 1)} iterations x {_count(series)} series "
+            "and the leader schedule",
+            key,
+            value,
+            f"lower {key}",
+        )
+    )
+    parts.append(_theory_part(s, z))
+    return parts
+
+
+def _theory_part(s: Scenario, z: _Sizes) -> Part:
+    """The dense ``W_a`` and ``V`` the theory takes singular values of (and a copy each)."""
+    followers = max(s.clusters.sizes) - 1
+    if followers >= z.r:
+        key, value = _largest_cluster_key(s)
+        what = f"dense W_a of {_count(followers)} x {_count(followers)} weights"
+    else:
+        key, value = "clusters.count", z.r
+        what = f"dense V of {_count(z.r)} x {_count(z.r)} weights"
+    side = max(followers, z.r)
+    return Part("theory", 2 * side * side * FLOAT, what, key, value, f"lower {key}")
+
+
+def _network_parts(s: Scenario, z: _Sizes, agent_bytes: int, edge_bytes: int) -> list[Part]:
+    """The agents and follower graphs, and the leader graphs, while drawn and simulated."""
+    edges = z.follower_edges
+    total = z.n * (agent_bytes + BUILD_AGENT_BYTES) + edges * (edge_bytes + BUILD_EDGE_BYTES)
+    key, value = _largest_cluster_key(s) if edges > z.n else _agents_key(s)
+    graph = s.clusters.graph
+    what = f"network of {_count(z.n)} agents and {_count(edges)} edges ({graph} follower graphs)"
+    lead = z.leader_links // 2
+    return [
+        Part("network", total, what, key, value, f"lower {key}"),
+        Part(
+            "leader graphs",
+            lead * (edge_bytes + BUILD_EDGE_BYTES),
+            f"{_count(lead)} leader edges ({s.leaders.graph} over {_count(z.r)} leaders)",
+            "clusters.count",
+            z.r,
+            "lower clusters.count or choose a sparser leaders.graph",
+        ),
+    ]
+
+
+def _history_part(s: Scenario, z: _Sizes, rings: int) -> Part:
+    slots = max((*z.delays, z.leader_delay)) + 1
+    key = _delay_key(s, z)
+    advice = f"lower {key[0]} or time.iterations"
+    return _states_part(s, z, "history", rings * slots + WORK_STATES, key, "history", advice)
+
+
+def _des_parts(s: Scenario, z: _Sizes) -> list[Part]:
+    parts = [_history_part(s, z, 1), *_network_parts(s, z, DES_AGENT_BYTES, DES_EDGE_BYTES)]
+    links = 2 * z.follower_edges + (z.n - z.r) + z.leader_links
+    key = _largest_cluster_key(s) if links > 2 * z.n else _agents_key(s)
+    parts.append(
+        Part(
+            "inboxes",
+            links * z.dim * FLOAT + links * 2 * FLOAT,
+            f"inboxes of {_count(links)} links x dim {_count(z.dim)}",
+            *key,
+            f"lower {key[0]}",
+        )
+    )
+    flying = sum(size * d for size, d in zip(s.clusters.sizes, z.delays, strict=True))
+    flying += z.r * z.leader_delay
+    parts.append(
+        Part(
+            "messages",
+            flying * MESSAGE_BYTES,
+            f"{_count(flying)} messages in flight",
+            *_delay_key(s, z),
+            f"lower {_delay_key(s, z)[0]} or time.iterations",
+        )
+    )
+    return parts
+
+
+def _matrix_parts(s: Scenario, z: _Sizes) -> list[Part]:
+    # The ring holds references to the last states; the update makes a fresh array each time.
+    return [
+        _history_part(s, z, 1),
+        *_network_parts(s, z, MATRIX_AGENT_BYTES, MATRIX_EDGE_BYTES),
+    ]
+
+
+def estimate(scenario: Scenario, engine: str | None = None) -> Estimate:
+    """Bytes a run of ``scenario`` would hold at its peak, without drawing anything.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    engine : str, optional
+        ``"des"`` or ``"matrix"``; None (default): whichever needs more.
+
+    Returns
+    -------
+    Estimate
+        The trajectory (``len(recorded) x N x dim`` floats), the history ring
+        (``min(max delay, iterations) + 1`` states and the update's temporaries),
+        the measures (``(3 + r) x (iterations + 1)`` floats) and the leader
+        schedule, the initial values, the network (per agent and per edge), the
+        dense matrices of the theory, and for ``des`` its inboxes and the messages
+        in flight.
+    """
+    if engine is None:
+        return max((estimate(scenario, e) for e in ENGINES), key=lambda est: est.total)
+    if engine not in ENGINES:
+        raise ValueError(f"unknown engine {engine!r}; valid: {', '.join(ENGINES)}")
+    z = _sizes(scenario)
+    own = _des_parts(scenario, z) if engine == "des" else _matrix_parts(scenario, z)
+    return Estimate(engine, tuple(_common_parts(scenario, z) + own))
+
+
+def available_memory() -> int | None:
+    """Bytes of memory available to a new allocation, or None when unknown.
+
+    ``MemAvailable`` of ``/proc/meminfo`` (Linux), else the free physical pages
+    ``os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")``.
+    """
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def check_memory(scenario: Scenario, engine: str | None = None) -> Estimate:
+    """Raise :class:`~agentsim.errors.ResourceError` when the run would not fit in memory.
+
+    Returns the estimate when it fits (or when the available memory is unknown).
+    """
+    est = estimate(scenario, engine)
+    available = available_memory()
+    if available is None or est.total <= available:
+        return est
+    part = est.dominant
+    problem = (
+        f"the run would need about {_bytes(est.total)} ({part.what}), more than the "
+        f"{_bytes(available)} available; {part.advice}"
+    )
+    raise ResourceError(
+        scenario.origin(part.key), part.key, part.value, problem, est.total, available
+    )
+
+
+def horizon_warnings(scenario: Scenario) -> list[str]:
+    """One line per latency whose delay is at least the run's iterations (none arrives in time)."""
+    t = scenario.time
+    out = []
+    entries = [("leaders.latency", scenario.leaders.latency, "leader")]
+    c = scenario.clusters
+    if len(set(c.latency)) == 1:
+        entries.append(("clusters.latency", c.latency[0], "intra-cluster"))
+    else:
+        entries += [(f"clusters.latency[{a}]", x, f"cluster {a}") for a, x in enumerate(c.latency)]
+    # Channels that carry nothing: no leader links with one cluster, none inside a lone leader.
+    silent = {"leader": c.count < 2, "intra-cluster": max(c.sizes) < 2}
+    silent |= {f"cluster {a}": size < 2 for a, size in enumerate(c.sizes)}
+    for key, latency, links in entries:
+        d = delay_iterations(latency, t.dt)
+        if d < t.iterations or silent[links]:
+            continue
+        out.append(
+            f"{scenario.origin(key)}: {key} = {toml_value(latency)}: a delay of {_count(d)} "
+            f"iterations (dt = {t.dt:g} s) is not less than time.iterations = "
+            f"{t.iterations}: no {links} message arrives before the end of the run"
+        )
+    return out
+
+
+def check_scenario(scenario: Scenario) -> None:
+    """What :func:`~agentsim.model.build_model` checks first: horizon warnings, then memory.
+
+    Warns :class:`~agentsim.errors.HorizonWarning` for each delay beyond the
+    horizon; raises :class:`~agentsim.errors.ResourceError` when the run would
+    not fit in memory with either engine (the larger estimate of the two).
+    """
+    for message in horizon_warnings(scenario):
+        warnings.warn(message, HorizonWarning, stacklevel=3)
+    check_memory(scenario)
