@@ -24,6 +24,7 @@ from agentsim.model import build_model
 from agentsim.scenario import parse_scenario
 from agentsim.sweep import Plan, SweepResult, make_row, outcome, ratio
 from agentsim.sweep_output import format_value, table
+from agentsim.transaction import Outputs
 
 __all__ = ["compare_lines", "labels", "record_variants", "variants"]
 
@@ -115,17 +116,21 @@ def compare_lines(result: SweepResult) -> list[str]:
     return [head, *table(header, rows)]
 
 
-def record_variants(sweep: Plan, rrd: str | os.PathLike) -> SweepResult:
+def record_variants(sweep: Plan, rrd: str | os.PathLike | Outputs) -> SweepResult:
     """Run every variant of ``sweep`` here, in order, into one Rerun recording at ``rrd``.
 
     Each run reports to its own sink under ``variants/<label>``
-    (:func:`agentsim.rerun_output.variant_recording`); the file appears only if
-    every run succeeds.  Returns the same result as :func:`agentsim.sweep.execute` would.
+    (:func:`agentsim.rerun_output.variant_recording`).  ``rrd`` is a path
+    (checked before the first run; the file appears only if every run
+    succeeds) or a command's :class:`~agentsim.transaction.Outputs` (the file
+    appears when that transaction commits).  Returns the same result as
+    :func:`agentsim.sweep.execute` would.
     """
     from agentsim import rerun_output
 
+    where = {"outputs": rrd} if isinstance(rrd, Outputs) else {"rrd": rrd}
     rows = []
-    with rerun_output.variant_recording(rrd) as recording:
+    with rerun_output.variant_recording(**where) as recording:
         for run, label in zip(sweep.runs, labels(sweep), strict=True):
             scenario = parse_scenario(sweep.data, sweep.scenario.source, run.overrides)
             model = build_model(scenario)

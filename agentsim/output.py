@@ -1,28 +1,34 @@
-"""Run outputs on disk: ``trajectory.npz``, ``network.npz`` and ``summary.json``.
+"""What a run writes with ``--out``: ``trajectory.npz``, ``network.npz`` and ``summary.json``.
 
-Every file is written under a temporary name in the output directory and
-renamed into place only once all of them are complete, so a run that fails or
-is interrupted leaves no half-written file behind.
+The files are written all or nothing, with the command's recording, by
+:mod:`agentsim.transaction`.
 """
 
 from __future__ import annotations
 
 import json
 import os
-import tempfile
-from collections.abc import Callable
 from pathlib import Path
-from typing import IO
 
 import numpy as np
 
 from agentsim import bounds
 from agentsim.engines.base import Result
-from agentsim.errors import OutputError
 from agentsim.metrics import MEASURES
 from agentsim.scenario import Scenario
+from agentsim.transaction import Outputs, Writer, write_files
 
-__all__ = ["network_arrays", "summary", "trajectory_arrays", "write_outputs"]
+__all__ = [
+    "RUN_FILES",
+    "network_arrays",
+    "run_writers",
+    "summary",
+    "trajectory_arrays",
+    "write_outputs",
+]
+
+RUN_FILES = ("trajectory.npz", "network.npz", "summary.json")
+"""What ``agentsim run --out`` writes: an older directory holding only these may be replaced."""
 
 
 def trajectory_arrays(result: Result) -> dict[str, np.ndarray]:
@@ -92,62 +98,28 @@ def summary(result: Result, scenario: Scenario, version: str) -> dict:
     }
 
 
-def _npz(arrays: dict[str, np.ndarray]) -> Callable[[IO[bytes]], None]:
+def _npz(arrays: dict[str, np.ndarray]) -> Writer:
     return lambda f: np.savez(f, **arrays)
 
 
-def _json(data: dict) -> Callable[[IO[bytes]], None]:
+def _json(data: dict) -> Writer:
     return lambda f: f.write((json.dumps(data, indent=2, allow_nan=False) + "\n").encode())
 
 
-def _umask() -> int:
-    current = os.umask(0)
-    os.umask(current)
-    return current
-
-
-def write_files(directory: str | os.PathLike, writers: dict[str, Callable[[IO[bytes]], None]]):
-    """Write ``{name: writer}`` into ``directory``, all or nothing.
-
-    Each writer gets a binary file object.  The files appear under their
-    names only after every writer has finished; on any error the temporary
-    files are removed and :class:`~agentsim.errors.OutputError` is raised.
-    """
-    directory = Path(directory)
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OutputError(f"cannot create output directory {str(directory)!r}: {exc}") from exc
-    mode = 0o666 & ~_umask()
-    staged: list[tuple[str, Path]] = []
-    try:
-        for name, write in writers.items():
-            fd, tmp = tempfile.mkstemp(dir=directory, prefix=f".{name}.", suffix=".part")
-            staged.append((tmp, directory / name))
-            os.chmod(tmp, mode)
-            with os.fdopen(fd, "wb") as f:
-                write(f)
-                f.flush()
-                os.fsync(f.fileno())
-        for tmp, final in staged:
-            os.replace(tmp, final)
-    except OSError as exc:
-        raise OutputError(f"cannot write outputs in {str(directory)!r}: {exc}") from exc
-    finally:
-        for tmp, _ in staged:
-            Path(tmp).unlink(missing_ok=True)
-    return [final for _, final in staged]
+def run_writers(result: Result, scenario: Scenario, version: str) -> dict[str, Writer]:
+    """The writers of :data:`RUN_FILES`."""
+    return {
+        "trajectory.npz": _npz(trajectory_arrays(result)),
+        "network.npz": _npz(network_arrays(result)),
+        "summary.json": _json(summary(result, scenario, version)),
+    }
 
 
 def write_outputs(
-    directory: str | os.PathLike, result: Result, scenario: Scenario, version: str
+    target: str | os.PathLike | Outputs, result: Result, scenario: Scenario, version: str
 ) -> list[Path]:
-    """Write ``trajectory.npz``, ``network.npz`` and ``summary.json`` into ``directory``."""
-    return write_files(
-        directory,
-        {
-            "trajectory.npz": _npz(trajectory_arrays(result)),
-            "network.npz": _npz(network_arrays(result)),
-            "summary.json": _json(summary(result, scenario, version)),
-        },
-    )
+    """Write ``trajectory.npz``, ``network.npz`` and ``summary.json`` into ``target``.
+
+    ``target`` as in :func:`write_files`.
+    """
+    return write_files(target, run_writers(result, scenario, version))

@@ -6,7 +6,9 @@ and final value, and the network's verdict (:mod:`agentsim.verdict`).  For a
 sweep of one numeric key, the least-squares line of each measure's time to
 tolerance against it.  Nothing here depends on wall-clock time or on how the
 runs were executed, so the files of one sweep are byte-identical whatever
-``--jobs``.  Files are written all or nothing (:func:`agentsim.output.write_files`).
+``--jobs``.  Files are written all or nothing (:func:`agentsim.transaction.write_files`):
+an older ``--out`` directory holding only :data:`SWEEP_FILES`
+is replaced as a whole, and only once both are complete.
 """
 
 from __future__ import annotations
@@ -20,18 +22,22 @@ from pathlib import Path
 from typing import IO, Any
 
 from agentsim.metrics import MEASURES
-from agentsim.output import write_files
 from agentsim.sweep import Fit, SweepResult
+from agentsim.transaction import Outputs, write_files
 
 __all__ = [
     "csv_text",
     "fit_lines",
     "format_value",
     "json_data",
+    "sweep_writers",
     "table",
     "table_lines",
     "write_sweep",
 ]
+
+SWEEP_FILES = ("sweep.csv", "sweep.json")
+"""What ``agentsim sweep --out`` writes: an older directory holding only these may be replaced."""
 
 
 def format_value(value: Any) -> str:
@@ -155,7 +161,7 @@ def json_data(result: SweepResult, version: str) -> dict[str, Any]:
     fits = result.fits()
     return {
         "agentsim": version,
-        "scenario": plan.data,
+        "scenario": plan.scenario.to_dict(),
         "source": plan.scenario.source,
         "engine": plan.engine,
         "vary": {v.key: list(v.values) for v in plan.varies},
@@ -172,7 +178,18 @@ def _text(text: str) -> Callable[[IO[bytes]], None]:
     return lambda f: f.write(text.encode())
 
 
-def write_sweep(directory: str | os.PathLike, result: SweepResult, version: str) -> list[Path]:
-    """Write ``sweep.csv`` and ``sweep.json`` into ``directory``, all or nothing."""
+def sweep_writers(result: SweepResult, version: str) -> dict[str, Callable[[IO[bytes]], None]]:
+    """The writers of :data:`SWEEP_FILES`."""
     text = json.dumps(json_data(result, version), indent=2, allow_nan=False) + "\n"
-    return write_files(directory, {"sweep.csv": _text(csv_text(result)), "sweep.json": _text(text)})
+    return {"sweep.csv": _text(csv_text(result)), "sweep.json": _text(text)}
+
+
+def write_sweep(
+    target: str | os.PathLike | Outputs, result: SweepResult, version: str
+) -> list[Path]:
+    """Write ``sweep.csv`` and ``sweep.json`` into ``target``, all or nothing.
+
+    ``target`` is a directory or a command's :class:`~agentsim.transaction.Outputs`
+    (see :func:`agentsim.transaction.write_files`).
+    """
+    return write_files(target, sweep_writers(result, version))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -152,3 +153,62 @@ def test_cli_compare_rrd(tmp_path, capsys):
     out = capsys.readouterr().out
     assert f"recorded   {rrd}" in out and rrd.stat().st_size > 0
     assert sorted(p.name for p in rrd.parent.iterdir()) == ["v.rrd"]
+
+
+COMPARE = ["--vary", "leaders.latency=0,1", "--engine", "matrix"]
+
+
+def scenario_file(tmp_path: Path) -> str:
+    path = tmp_path / "t.toml"
+    path.write_text('name = "t"\nseed = 2\n[clusters]\ncount = 2\nsize = 3\n')
+    return str(path)
+
+
+@pytest.mark.parametrize("exc", [ValueError("disk on fire"), KeyboardInterrupt()])
+@pytest.mark.parametrize("where", ["second variant", "after the recording"])
+def test_cli_compare_rrd_that_fails_keeps_the_older_recording(
+    tmp_path, monkeypatch, capsys, exc, where
+):
+    pytest.importorskip("rerun")
+    from agentsim import cli_batch, compare
+    from agentsim.cli import main
+    from agentsim.errors import OutputError
+
+    exc = OutputError(str(exc)) if isinstance(exc, ValueError) else exc
+    rrd = tmp_path / "v.rrd"
+    rrd.write_bytes(b"older recording")
+    if where == "second variant":
+        calls = []
+
+        def second_fails(*args, **kwargs):
+            calls.append(1)
+            if len(calls) == 2:
+                raise exc
+            return simulate(*args, **kwargs)
+
+        monkeypatch.setattr(compare, "simulate", second_fails)
+    else:
+
+        def lines(result):
+            raise exc
+
+        monkeypatch.setattr(cli_batch, "compare_lines", lines)
+    status = main(["compare", scenario_file(tmp_path), *COMPARE, "--rrd", str(rrd)])
+    assert status == (130 if isinstance(exc, KeyboardInterrupt) else 2)
+    assert rrd.read_bytes() == b"older recording"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.toml", "v.rrd"]  # no .part
+
+
+def test_record_variants_refuses_a_fifo_before_running(tmp_path, monkeypatch):
+    pytest.importorskip("rerun")
+    from agentsim import compare
+    from agentsim.errors import OutputError
+
+    def never(*args, **kwargs):
+        raise AssertionError("simulated before checking --rrd")
+
+    monkeypatch.setattr(compare, "simulate", never)
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    with pytest.raises(OutputError, match="is a FIFO"):
+        record_variants(plan(tiny(), ["clusters.latency=0,2"], 1, "matrix"), fifo)

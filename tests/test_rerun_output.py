@@ -18,7 +18,7 @@ import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
 
-from agentsim import bounds, build_model, load_scenario, simulate, theory
+from agentsim import bounds, build_model, load_scenario, simulate, theory, transaction
 from agentsim import rerun_output as ro
 from agentsim.cli import RERUN_URL, main
 from agentsim.errors import OutputError
@@ -330,7 +330,18 @@ def test_a_failed_or_interrupted_run_leaves_no_recording(tmp_path, monkeypatch, 
     rrd = tmp_path / "rec" / "run.rrd"
     status = main(["run", str(scn_path), "--rrd", str(rrd)])
     assert status == (2 if isinstance(error, Boom) else 130)
-    assert list(rrd.parent.iterdir()) == []
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]  # rec/ made, then removed
+
+
+def test_a_recording_in_a_transaction_appears_only_when_it_commits(tmp_path):
+    out, rrd = tmp_path / "out", tmp_path / "r.rrd"
+    with transaction.preflight(out=out, rrd=rrd, files=["a"]) as outputs:
+        with ro.recording_session("agentsim-test", outputs=outputs) as rec:
+            rec.log("x", rr.TextLog("hello"), static=True)
+        outputs.write({"a": lambda f: f.write(b"a")})
+        assert sorted(p.name for p in tmp_path.iterdir() if not p.name.startswith(".")) == []
+    assert verify(rrd).returncode == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "r.rrd"]
 
 
 def test_without_rerun_flags_rerun_is_never_imported(tmp_path):
@@ -420,6 +431,7 @@ def test_spawn_with_rrd_shows_live_and_saves(tmp_path, monkeypatch):
         spawned.append(start_receiver(port, received))
 
     monkeypatch.setattr(ro.rr, "spawn", fake_spawn)
+    monkeypatch.setenv("DISPLAY", ":99")  # the window is faked; the display check passes
     scn = scenario(tmp_path)
     try:
         rec = ro.open_recording(
@@ -445,7 +457,7 @@ def tiny_path(tmp_path: Path) -> str:
     [
         (["--connect", "http://127.0.0.1:1/"], "not a Rerun viewer URL"),
         (["--connect", "rerun+http://127.0.0.1:{port}/proxy"], "no Rerun viewer is listening"),
-        (["--rrd", "/proc/agentsim/x.rrd"], "cannot write recording '/proc/agentsim/x.rrd'"),
+        (["--rrd", "/proc/agentsim/x.rrd"], "--rrd '/proc/agentsim/x.rrd': cannot write in"),
         (["--rrd", "{tmp}"], "is a directory"),
     ],
 )

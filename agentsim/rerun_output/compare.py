@@ -26,6 +26,7 @@ from agentsim.rerun_output.sink import RerunSink
 if TYPE_CHECKING:
     from agentsim.model import Model
     from agentsim.scenario import Scenario
+    from agentsim.transaction import Outputs
 
 __all__ = ["VariantRecording", "comparison_blueprint", "variant_recording"]
 
@@ -78,11 +79,15 @@ class VariantRecording:
 
 @contextlib.contextmanager
 def variant_recording(
-    rrd: str | os.PathLike, application_id: str = "agentsim-compare"
+    rrd: str | os.PathLike | None = None,
+    application_id: str = "agentsim-compare",
+    *,
+    outputs: Outputs | None = None,
 ) -> Iterator[VariantRecording]:
     """A recording at ``rrd`` for variants run in the block, with the comparison blueprint.
 
-    The file appears only if the block succeeds (as :func:`recording_session`).
+    The file appears only if the block succeeds (as :func:`recording_session`);
+    with ``outputs`` instead of ``rrd``, at that transaction's ``--rrd`` when it commits.
 
     >>> import pathlib, tempfile
     >>> from agentsim import build_model, parse_scenario, simulate
@@ -94,7 +99,7 @@ def variant_recording(
     ...     sorted(p.name for p in pathlib.Path(d).iterdir())
     ['v.rrd']
     """
-    with recording_session(application_id, rrd=rrd) as recording:
+    with recording_session(application_id, rrd=rrd, outputs=outputs) as recording:
         variants = VariantRecording(recording)
         yield variants
         recording.send_blueprint(variants.blueprint())

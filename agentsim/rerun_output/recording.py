@@ -14,7 +14,6 @@ import os
 import shutil
 import socket
 import sys
-import tempfile
 import weakref
 from collections.abc import Iterator
 from pathlib import Path
@@ -23,10 +22,12 @@ from urllib.parse import urlsplit
 import rerun as rr
 
 from agentsim.errors import OutputError
+from agentsim.transaction import Outputs, preflight
 
 __all__ = [
     "DEFAULT_URL",
     "SPAWN_PORT",
+    "check_spawn",
     "close_recording",
     "open_recording",
     "recording_session",
@@ -39,7 +40,7 @@ SPAWN_PORT = 9876
 """Port of the viewer ``--spawn`` starts (or reuses)."""
 
 _TIMEOUT = 60.0  # seconds to wait for buffered data to reach the sinks at the end
-_PENDING: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # recording -> (tmp, final)
+_PENDING: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # recording -> (outputs, own)
 
 
 def _check_url(url: str) -> str:
@@ -59,32 +60,80 @@ def _check_url(url: str) -> str:
     return url
 
 
-def _stage(final: Path) -> Path:
-    """Create the temporary file the recording is written to, beside ``final``."""
-    if final.is_dir():
-        raise OutputError(f"cannot write recording {str(final)!r}: it is a directory")
-    try:
-        final.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=final.parent, prefix=f".{final.name}.", suffix=".part")
-        os.close(fd)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-    except OSError as exc:
-        raise OutputError(f"cannot write recording {str(final)!r}: {exc}") from exc
-    return Path(tmp)
-
-
 def _viewer_executable() -> str | None:
     """The ``rerun`` viewer: on PATH, or beside this Python (an unactivated venv)."""
     beside = Path(sys.executable).parent / "rerun"
     return shutil.which("rerun") or (str(beside) if beside.exists() else None)
 
 
+def _no_display() -> str:
+    """Why a viewer window cannot open here (no X or Wayland display on Linux), or ``""``."""
+    names = ("DISPLAY", "WAYLAND_DISPLAY", "WAYLAND_SOCKET")
+    if sys.platform == "linux" and not any(os.environ.get(n) for n in names):
+        return "no display: DISPLAY and WAYLAND_DISPLAY are unset"
+    return ""
+
+
+def _listening(port: int) -> bool:
+    try:
+        with socket.create_connection(("127.0.0.1", port), timeout=1.0):
+            return True
+    except OSError:
+        return False
+
+
+def check_spawn(spawn_port: int = SPAWN_PORT) -> None:
+    """Raise OutputError if ``--spawn`` cannot show a viewer: no display, and none running.
+
+    Checked before spawning, so that the viewer's own log lines never reach
+    the terminal for a window that cannot open.
+    """
+    problem = _no_display()
+    if problem and not _listening(spawn_port):
+        raise OutputError(
+            f"--spawn: cannot open a Rerun viewer ({problem}); save with --rrd FILE and "
+            "open it where there is a display, or stream to a running viewer with --connect URL"
+        )
+
+
+def _viewer_sinks(
+    recording: rr.RecordingStream, spawn: bool, connect: str | None, spawn_port: int
+) -> list:
+    """gRPC sinks of ``connect`` and of a viewer spawned on ``spawn_port``."""
+    urls = []
+    if connect is not None:
+        urls.append(_check_url(connect))
+    if spawn:
+        url = f"rerun+http://127.0.0.1:{spawn_port}/proxy"
+        check_spawn(spawn_port)
+        try:
+            rr.spawn(
+                port=spawn_port,
+                connect=False,
+                executable_path=_viewer_executable(),
+                recording=recording,
+            )
+        except RuntimeError as exc:
+            raise OutputError(
+                f"--spawn: cannot start a Rerun viewer: {exc}".splitlines()[0]
+            ) from exc
+        try:
+            _check_url(url)
+        except OutputError as exc:
+            raise OutputError(
+                f"--spawn: the Rerun viewer did not start ({_no_display() or exc}); "
+                "save with --rrd FILE, or stream to a running viewer with --connect URL"
+            ) from exc
+        if url not in urls:
+            urls.append(url)
+    return [rr.GrpcSink(url) for url in urls]
+
+
 def open_recording(
     application_id: str,
     *,
     rrd: str | os.PathLike | None = None,
+    outputs: Outputs | None = None,
     spawn: bool = False,
     connect: str | None = None,
     spawn_port: int = SPAWN_PORT,
@@ -96,9 +145,15 @@ def open_recording(
     application_id : str
         Rerun's application id (recordings of one application share blueprints).
     rrd : path, optional
-        Save to this ``.rrd`` file.  The data goes to a temporary file beside
-        it, which :func:`close_recording` renames into place, so a failed or
-        interrupted run never leaves a half-written file under this name.
+        Save to this ``.rrd`` file, in a transaction of its own
+        (:func:`agentsim.transaction.preflight` checks the path first): the data
+        goes to a temporary file beside it, which :func:`close_recording`
+        renames into place, so a failed or interrupted run never leaves a
+        half-written file, and never replaces an older one.
+    outputs : agentsim.transaction.Outputs, optional
+        Instead of ``rrd``: save to the ``--rrd`` of this transaction (if it
+        has one).  The recording writes the file the transaction stages; the
+        transaction renames it into place when it commits.
     spawn : bool
         Start a Rerun viewer on ``spawn_port`` (or use one already there) and
         stream to it live.
@@ -110,50 +165,56 @@ def open_recording(
     problem (unwritable path, no viewer at the URL, viewer not starting)
     raises :class:`~agentsim.errors.OutputError`.
     """
-    if rrd is None and not spawn and connect is None:
-        raise ValueError("open_recording needs at least one of rrd, spawn, connect")
+    if rrd is not None and outputs is not None:
+        raise ValueError("open_recording takes rrd or outputs, not both")
+    own = rrd is not None
+    if own:
+        outputs = preflight(rrd=rrd)
+    elif outputs is not None and outputs.rrd is None:
+        outputs = None
+    if outputs is None and not spawn and connect is None:
+        raise ValueError("open_recording needs at least one of rrd, outputs, spawn, connect")
     recording = rr.RecordingStream(application_id)
-    urls = []
-    if connect is not None:
-        urls.append(_check_url(connect))
-    if spawn:
-        url = f"rerun+http://127.0.0.1:{spawn_port}/proxy"
-        try:
-            rr.spawn(
-                port=spawn_port,
-                connect=False,
-                executable_path=_viewer_executable(),
-                recording=recording,
-            )
-        except RuntimeError as exc:
-            raise OutputError(f"cannot spawn a Rerun viewer: {exc}".splitlines()[0]) from exc
-        try:
-            _check_url(url)
-        except OutputError as exc:
-            raise OutputError(
-                f"the spawned Rerun viewer did not start (no display?): {exc}"
-            ) from exc
-        if url not in urls:
-            urls.append(url)
-    sinks = [rr.GrpcSink(url) for url in urls]
-    if rrd is not None:
-        final = Path(rrd)
-        tmp = _stage(final)
-        _PENDING[recording] = (tmp, final)
-        sinks.append(rr.FileSink(tmp))
+    try:
+        sinks = _viewer_sinks(recording, spawn, connect, spawn_port)
+        if outputs is not None:
+            sinks.append(rr.FileSink(outputs.stage_rrd()))
+            _PENDING[recording] = (outputs, own)
+        _set_sinks(recording, sinks)
+    except BaseException:
+        _PENDING.pop(recording, None)
+        if own:
+            outputs.abort()
+        raise
+    return recording
+
+
+def _set_sinks(recording: rr.RecordingStream, sinks: list) -> None:
     try:
         recording.set_sinks(*sinks)
     except Exception as exc:
-        if recording in _PENDING:
-            _PENDING.pop(recording)[0].unlink(missing_ok=True)
         raise OutputError(f"cannot open the Rerun sinks {sinks}: {exc}") from exc
-    return recording
+
+
+def _check_written(outputs: Outputs, problem: Exception | None) -> None:
+    """An empty staged file means the recording never reached it."""
+    try:
+        empty = outputs.stage_rrd().stat().st_size == 0
+    except OSError as exc:
+        raise OutputError(f"--rrd {str(outputs.rrd)!r}: cannot write the recording: {exc}") from exc
+    if empty:
+        raise OutputError(
+            f"--rrd {str(outputs.rrd)!r}: nothing was written ({problem or 'no data'})"
+        )
 
 
 def close_recording(recording: rr.RecordingStream, *, keep: bool = True) -> Path | None:
     """Flush and disconnect ``recording``; put its ``.rrd`` in place, or remove it.
 
-    Returns the final path of the ``.rrd`` when one was kept, else None.
+    A recording opened with ``rrd=`` is committed (``keep``) or aborted here;
+    one opened with ``outputs=`` is only checked (``keep``: it must hold
+    data), its transaction commits or aborts it.  Returns the path of the
+    ``.rrd`` (as given) when one is kept, else None.
     """
     staged = _PENDING.pop(recording, None)
     problem = None
@@ -164,18 +225,20 @@ def close_recording(recording: rr.RecordingStream, *, keep: bool = True) -> Path
     recording.disconnect()
     if staged is None:
         return None
-    tmp, final = staged
+    outputs, own = staged
     if not keep:
-        tmp.unlink(missing_ok=True)
+        if own:
+            outputs.abort()
         return None
     try:
-        if tmp.stat().st_size == 0:
-            raise OSError(f"nothing was written ({problem or 'no data'})")
-        os.replace(tmp, final)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise OutputError(f"cannot write recording {str(final)!r}: {exc}") from exc
-    return final
+        _check_written(outputs, problem)
+        if own:
+            outputs.commit()
+    except BaseException:
+        if own:
+            outputs.abort()
+        raise
+    return outputs.rrd
 
 
 @contextlib.contextmanager

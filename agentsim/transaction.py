@@ -1,0 +1,468 @@
+"""All-or-nothing outputs: a command's ``--out`` directory and ``--rrd`` recording as one step.
+
+- :func:`preflight` checks every path before any work is done (nothing is
+  created): an ``--out`` that is a file or lies under one, a name too long for
+  the filesystem, a directory that cannot be written, an ``--out`` holding
+  files agentsim does not write there, an ``--rrd`` that is a directory, a
+  symbolic link, a FIFO or a device, ``--out`` and ``--rrd`` naming the same
+  path, or an empty path are each an :class:`~agentsim.errors.OutputError`.
+- :class:`Outputs`, the transaction :func:`preflight` returns, writes the
+  directory whole into a hidden sibling, ``.<name>.<random>.part/``, and the
+  recording into ``.<name>.<random>.part`` beside the ``.rrd``.
+- Only when the command succeeded are both renamed into place, together, at
+  the end.  An older output directory is replaced as a whole (renamed aside,
+  the new one renamed in, the old one deleted), an older recording by the
+  rename alone.  On any error, interrupt included, everything staged is
+  removed and nothing at the final paths has changed.
+
+This module knows nothing of what the files hold (:mod:`agentsim.output`,
+:mod:`agentsim.sweep_output`) and never imports ``rerun``: the recording code
+(:mod:`agentsim.rerun_output.recording`) asks the transaction for the staged
+file (:meth:`Outputs.stage_rrd`) and writes it.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+import stat
+import tempfile
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import IO
+
+from agentsim.errors import OutputError
+
+__all__ = ["Outputs", "Writer", "preflight", "write_files"]
+
+Writer = Callable[[IO[bytes]], None]
+"""Writes one file's bytes to the binary file object it is given."""
+
+_SHOWN = 3  # foreign entries named in the error about an --out that holds them
+_STAGE_NAME = 64  # characters of the final name kept in a staged name (NAME_MAX is 255)
+
+
+# -- checking paths before any work ---------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Target:
+    """One path of the transaction: its option, as the user spelled it, and resolved."""
+
+    option: str
+    given: str
+    final: Path
+
+    def error(self, problem: str) -> OutputError:
+        """``--out 'D': problem``, as an :class:`~agentsim.errors.OutputError`."""
+        return OutputError(f"{self.option} {self.given!r}: {problem}")
+
+    def staged_name(self, suffix: str) -> tuple[str, str]:
+        """``(prefix, suffix)`` of a hidden sibling, ``.<name>.<random><suffix>``."""
+        return f".{self.final.name[:_STAGE_NAME]}.", suffix
+
+
+_EXAMPLE = {"--out": "a new directory, e.g. --out results", "--rrd": "a file, e.g. --rrd run.rrd"}
+
+
+def _target(option: str, path: str | os.PathLike, *, follow: bool) -> _Target:
+    """The resolved target of ``option``; ``follow``: resolve a symbolic link at the end too."""
+    given = os.fspath(path)
+    if given == "":
+        raise OutputError(f"{option} '': the path is empty; give {_EXAMPLE[option]}")
+    absolute = Path(os.path.abspath(given))
+    final = absolute.resolve() if follow else absolute.parent.resolve() / absolute.name
+    target = _Target(option, given, final)
+    if final.parent == final:
+        raise target.error(f"is the filesystem root; give {_EXAMPLE[option]}")
+    return target
+
+
+def _ancestor(target: _Target) -> Path:
+    """The nearest parent of ``target`` that exists; an error if it is not a directory."""
+    for parent in target.final.parents:
+        if os.path.lexists(parent):
+            if not parent.is_dir():
+                raise target.error(f"lies under {str(parent)!r}, which is not a directory")
+            return parent
+    raise AssertionError("the root always exists")  # pragma: no cover
+
+
+def _check_names(target: _Target, ancestor: Path) -> None:
+    """Every name still to be created fits the filesystem's ``NAME_MAX``."""
+    try:
+        limit = os.pathconf(ancestor, "PC_NAME_MAX")
+    except (OSError, ValueError):
+        limit = 255
+    for part in target.final.relative_to(ancestor).parts:
+        size = len(os.fsencode(part))
+        if size > limit:
+            raise target.error(
+                f"the name {part[:16]}... is {size} bytes long; this filesystem allows {limit}"
+            )
+
+
+def _check_writable(target: _Target, ancestor: Path) -> None:
+    """Create and remove a directory in ``ancestor``: the one honest test, even as root."""
+    try:
+        os.rmdir(tempfile.mkdtemp(dir=ancestor, prefix=".agentsim-probe."))
+    except OSError as exc:
+        raise target.error(f"cannot write in {str(ancestor)!r}: {exc.strerror or exc}") from exc
+
+
+def _check_place(target: _Target) -> None:
+    ancestor = _ancestor(target)
+    _check_names(target, ancestor)
+    _check_writable(target, ancestor)
+
+
+def _foreign(directory: Path, files: Iterable[str]) -> list[str]:
+    """Entries of ``directory`` other than regular files named in ``files``, sorted."""
+    ours = set(files)
+    return sorted(
+        entry.name
+        for entry in os.scandir(directory)
+        if entry.name not in ours or not entry.is_file(follow_symlinks=False)
+    )
+
+
+def _check_out(target: _Target, files: Iterable[str]) -> None:
+    """An ``--out`` that is new, or a directory holding only ``files``."""
+    if not os.path.lexists(target.final):
+        return
+    if not target.final.is_dir():
+        raise target.error("is a file; give a directory (new, empty, or one agentsim wrote)")
+    if os.path.ismount(target.final):
+        raise target.error("is a mount point, which cannot be replaced; give a directory in it")
+    cwd = Path.cwd().resolve()
+    if target.final == cwd or target.final in cwd.parents:
+        raise target.error("holds the working directory, which it would replace; give another")
+    try:
+        foreign = _foreign(target.final, files)
+    except OSError as exc:
+        raise target.error(f"cannot list it: {exc.strerror or exc}") from exc
+    if foreign:
+        shown = ", ".join(foreign[:_SHOWN]) + (", ..." if len(foreign) > _SHOWN else "")
+        raise target.error(
+            f"holds what agentsim does not write there ({shown}); it would be replaced "
+            "as a whole: give a new or empty directory, or one agentsim wrote"
+        )
+
+
+_KINDS = (
+    (stat.S_ISLNK, "a symbolic link"),
+    (stat.S_ISFIFO, "a FIFO"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+
+
+def _check_rrd(target: _Target) -> None:
+    """An ``--rrd`` that is new or a regular file (replaced only by the final rename)."""
+    try:
+        mode = os.lstat(target.final).st_mode
+    except (FileNotFoundError, NotADirectoryError):  # new, or under a file (_check_place says)
+        return
+    except OSError as exc:
+        raise target.error(f"cannot inspect it: {exc.strerror or exc}") from exc
+    if stat.S_ISDIR(mode):
+        raise target.error(f"is a directory; give a file name, e.g. {target.given}/run.rrd")
+    for test, kind in _KINDS:
+        if test(mode):
+            raise target.error(f"is {kind}; a recording replaces only a regular file")
+
+
+def _check_apart(out: _Target, rrd: _Target) -> None:
+    """``--out`` and ``--rrd`` neither the same path nor one inside the other."""
+    both = f"--out {out.given!r} and --rrd {rrd.given!r}"
+    if out.final == rrd.final:
+        raise OutputError(f"{both} name the same path {str(out.final)!r}; give each its own")
+    if out.final in rrd.final.parents:
+        raise OutputError(f"{both}: the recording lies inside the output directory; put it beside")
+    if rrd.final in out.final.parents:
+        raise OutputError(f"{both}: the output directory lies under the recording file")
+
+
+def preflight(
+    *,
+    out: str | os.PathLike | None = None,
+    rrd: str | os.PathLike | None = None,
+    files: Iterable[str] = (),
+) -> Outputs:
+    """Check ``--out`` and ``--rrd`` before any work; return their (not yet staged) transaction.
+
+    Parameters
+    ----------
+    out : path, optional
+        The output directory: new, empty, or holding nothing but ``files``
+        (which it will then be replaced by, as a whole).
+    rrd : path, optional
+        The recording: new, or a regular file.
+    files : iterable of str
+        The names the command writes into ``out``, e.g. :data:`RUN_FILES`.
+
+    Returns
+    -------
+    Outputs
+        Use it as a context manager around the work: it commits at the end of
+        the block, or removes everything staged if the block raises.
+
+    Raises
+    ------
+    OutputError
+        An empty path, ``out`` and ``rrd`` the same path or one inside the
+        other, an ``out`` that is a file or holds other entries, an ``rrd``
+        that is a directory, symbolic link, FIFO, device or socket, a path
+        under a file, a name longer than the filesystem allows, or a place
+        that cannot be written.  Nothing is created (a probe directory is
+        made and removed at once).
+    """
+    files = tuple(files)
+    o = None if out is None else _target("--out", out, follow=True)
+    r = None if rrd is None else _target("--rrd", rrd, follow=False)
+    if o is not None and r is not None:
+        _check_apart(o, r)
+    if o is not None:
+        _check_out(o, files)
+        _check_place(o)
+    if r is not None:
+        _check_rrd(r)
+        _check_place(r)
+    return Outputs(o, r, files)
+
+
+# -- the transaction ------------------------------------------------------------------------
+
+
+def _umask() -> int:
+    current = os.umask(0)
+    os.umask(current)
+    return current
+
+
+def _fsync_directory(path: Path) -> None:
+    """Make a rename in ``path`` durable (best effort: not every filesystem can)."""
+    with contextlib.suppress(OSError):
+        fd = os.open(path, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+class Outputs:
+    """A command's ``--out`` directory and ``--rrd`` recording, written all or nothing.
+
+    Made by :func:`preflight`, which checks the paths.  Inside ``with
+    outputs:``, :meth:`write` writes files into a staged sibling directory
+    and :meth:`stage_rrd` gives the file a recording is written to; both are
+    created on first use.  A block that ends normally commits
+    (:meth:`commit`): the directory, then the recording, are renamed into
+    place, an older directory being replaced as a whole.  A block that raises
+    anything, ``KeyboardInterrupt`` included, aborts (:meth:`abort`):
+    everything staged is removed, along with any parent directory created for
+    it, and nothing at the final paths has changed.
+    """
+
+    def __init__(self, out: _Target | None, rrd: _Target | None, files: tuple[str, ...] = ()):
+        self._out, self._rrd, self._files = out, rrd, files
+        self._dir: Path | None = None  # the staged directory, .<name>.<random>.part
+        self._part: Path | None = None  # the staged recording
+        self._aside: Path | None = None  # where the older directory goes during the commit
+        self._old_moved = self._placed = False
+        self._created: list[Path] = []  # parent directories made for staging, outermost first
+        self._state = "open"
+
+    @property
+    def out(self) -> Path | None:
+        """The output directory as given (None without ``--out``)."""
+        return None if self._out is None else Path(self._out.given)
+
+    @property
+    def rrd(self) -> Path | None:
+        """The recording as given (None without ``--rrd``)."""
+        return None if self._rrd is None else Path(self._rrd.given)
+
+    def __enter__(self) -> Outputs:
+        return self
+
+    def __exit__(self, kind, value, traceback) -> None:
+        if self._state != "open":
+            return
+        if kind is None:
+            self.commit()
+        else:
+            self.abort()
+
+    def _check_open(self) -> None:
+        if self._state != "open":
+            raise RuntimeError(f"these outputs are already {self._state}")
+
+    def _make_parents(self, target: _Target) -> None:
+        missing = [p for p in target.final.parents if not os.path.lexists(p)]
+        for parent in reversed(missing):
+            try:
+                parent.mkdir()
+            except FileExistsError:
+                continue
+            except OSError as exc:
+                raise target.error(f"cannot create {str(parent)!r}: {exc.strerror}") from exc
+            self._created.append(parent)
+
+    def stage_rrd(self) -> Path:
+        """The file to write the recording to (made, empty, on the first call)."""
+        self._check_open()
+        if self._rrd is None:
+            raise ValueError("these outputs have no --rrd")
+        if self._part is None:
+            self._make_parents(self._rrd)
+            prefix, suffix = self._rrd.staged_name(".part")
+            try:
+                fd, name = tempfile.mkstemp(
+                    dir=self._rrd.final.parent, prefix=prefix, suffix=suffix
+                )
+                self._part = Path(name)
+                os.close(fd)
+                os.chmod(name, 0o666 & ~_umask())
+            except OSError as exc:
+                raise self._rrd.error(f"cannot create a file beside it: {exc}") from exc
+        return self._part
+
+    def _stage_dir(self) -> Path:
+        if self._dir is None:
+            assert self._out is not None
+            self._make_parents(self._out)
+            prefix, suffix = self._out.staged_name(".part")
+            try:
+                self._dir = Path(
+                    tempfile.mkdtemp(dir=self._out.final.parent, prefix=prefix, suffix=suffix)
+                )
+                os.chmod(self._dir, 0o777 & ~_umask())
+            except OSError as exc:
+                raise self._out.error(f"cannot create a directory beside it: {exc}") from exc
+        return self._dir
+
+    def write(self, writers: Mapping[str, Writer]) -> list[Path]:
+        """Write ``{name: writer}`` into the staged directory; return the final paths, as given.
+
+        Each writer gets a new binary file; it is flushed to disk when done.
+        An ``OSError`` is an :class:`~agentsim.errors.OutputError` naming the file.
+        """
+        self._check_open()
+        if self._out is None:
+            raise ValueError("these outputs have no --out")
+        unknown = sorted(set(writers) - set(self._files))
+        if self._files and unknown:
+            raise ValueError(f"{unknown} are not among the files of this --out: {self._files}")
+        directory = self._stage_dir()
+        for name, write in writers.items():
+            try:
+                with open(directory / name, "xb") as f:
+                    write(f)
+                    f.flush()
+                    os.fsync(f.fileno())
+            except OSError as exc:
+                raise self._out.error(f"cannot write {name}: {exc}") from exc
+        return [Path(self._out.given) / name for name in writers]
+
+    def _move_dir_in(self) -> None:
+        """Put the staged directory at ``--out``, the older one (if any) aside."""
+        if self._dir is None:
+            return
+        target = self._out
+        assert target is not None
+        try:
+            if os.path.lexists(target.final):
+                _check_out(target, self._files)  # still only ours after the run
+                prefix, suffix = target.staged_name(".old")
+                self._aside = Path(
+                    tempfile.mkdtemp(dir=target.final.parent, prefix=prefix, suffix=suffix)
+                )
+                os.rename(target.final, self._aside)  # onto the empty placeholder
+                self._old_moved = True
+            os.rename(self._dir, target.final)
+            self._placed = True
+        except OSError as exc:
+            raise target.error(f"cannot move the new outputs into place: {exc}") from exc
+        _fsync_directory(target.final.parent)
+
+    def _move_rrd_in(self) -> None:
+        """Rename the staged recording onto ``--rrd``: the moment the transaction commits."""
+        if self._part is None:
+            return
+        target = self._rrd
+        assert target is not None
+        _check_rrd(target)  # not turned into a link or a FIFO during the run
+        try:
+            os.replace(self._part, target.final)
+        except OSError as exc:
+            raise target.error(f"cannot move the recording into place: {exc}") from exc
+        self._part = None
+        _fsync_directory(target.final.parent)
+
+    def commit(self) -> None:
+        """Rename everything staged into place; on failure undo it all and raise.
+
+        The directory goes first (reversibly: its predecessor is kept aside),
+        then the recording, in one rename; the older directory is deleted
+        last.
+        """
+        self._check_open()
+        self._state = "committing"
+        try:
+            self._move_dir_in()
+            self._move_rrd_in()
+        except BaseException:
+            self.abort()
+            raise
+        self._state = "committed"
+        if self._aside is not None:
+            shutil.rmtree(self._aside, ignore_errors=True)
+        self._created.clear()
+
+    def _undo_dir(self) -> None:
+        """Put the older directory back and the new one in its ``.part`` (errors ignored)."""
+        target = self._out
+        if target is None:
+            return
+        if self._placed and self._dir is not None:
+            with contextlib.suppress(OSError):
+                os.rename(target.final, self._dir)
+                self._placed = False
+        if self._old_moved and self._aside is not None:
+            with contextlib.suppress(OSError):
+                os.rename(self._aside, target.final)
+                self._old_moved = False
+        if self._aside is not None:
+            with contextlib.suppress(OSError):
+                self._aside.rmdir()  # the placeholder, if the older one never went there
+
+    def abort(self) -> None:
+        """Remove everything staged; leave the final paths as they were before."""
+        if self._state in ("committed", "aborted"):
+            return
+        self._undo_dir()
+        if self._dir is not None:
+            shutil.rmtree(self._dir, ignore_errors=True)
+        if self._part is not None:
+            self._part.unlink(missing_ok=True)
+        for parent in reversed(self._created):
+            with contextlib.suppress(OSError):
+                parent.rmdir()  # only if empty: never anything of the user's
+        self._state = "aborted"
+
+
+def write_files(target: str | os.PathLike | Outputs, writers: Mapping[str, Writer]) -> list[Path]:
+    """Write ``{name: writer}`` into ``target``, all or nothing; return the paths written.
+
+    ``target`` is a directory (checked with :func:`preflight` and written in a
+    transaction of its own) or the :class:`Outputs` of a command (committed
+    with the rest of them at the end of its block).
+    """
+    if isinstance(target, Outputs):
+        return target.write(writers)
+    with preflight(out=target, files=writers) as outputs:
+        return outputs.write(writers)
