@@ -11,22 +11,31 @@ status 2, without a traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import gc
+import os
+import signal
 import sys
+import threading
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
 from agentsim import __version__, cli_batch, theory
 from agentsim.engines import ENGINES, Result, simulate
-from agentsim.errors import AgentsimError, AssumptionWarning
+from agentsim.errors import AgentsimError, AgentsimWarning, toml_value
+from agentsim.listing import per_cluster
 from agentsim.metrics import MEASURES
 from agentsim.model import Model, build_model
-from agentsim.output import write_outputs
+from agentsim.output import RUN_FILES, write_outputs
 from agentsim.scenario import Scenario, load_scenario
+from agentsim.scheduler import iterations_text
 from agentsim.sinks import Sink, Sinks
+from agentsim.transaction import Outputs, preflight
 
 __all__ = ["main"]
 
@@ -69,23 +78,27 @@ def describe(scenario: Scenario, model: Model) -> list[str]:
     """What a scenario simulates, one line per aspect (the output of ``check``)."""
     net = model.network
     c, lead = scenario.clusters, scenario.leaders
-    sizes = ", ".join(str(s) for s in net.sizes)
-    edges = ", ".join(str(g.number_of_edges()) for g in net.follower_graphs)
+    sizes = per_cluster(net.sizes)
+    edges = per_cluster([g.number_of_edges() for g in net.follower_graphs])
     pairs = [
-        f"{lat:g} s -> {d}"
+        f"{lat:g} s -> {iterations_text(d)}"
         for lat, d in zip(model.cluster_latency, model.cluster_delay, strict=True)
     ]
-    delays = pairs[0] if len(set(pairs)) == 1 else ", ".join(pairs)
+    delays = per_cluster(pairs)
     graphs = len(net.schedule.graphs)
     lines = [
         f"scenario   {scenario.name} ({scenario.source}), seed {scenario.seed}",
         f"agents     {net.n_agents} in {net.n_clusters} clusters, sizes {sizes} (with leader)",
-        f"followers  graph {c.graph!r}, edges per cluster {edges}, weights {c.weights!r}",
-        f"leaders    graph {lead.graph!r} ({graphs} distinct), weights {lead.weights!r}, "
-        f"agents {', '.join(str(i) for i in net.leaders)}",
-        f"delays     leaders tau = {model.leader_latency:g} s -> {model.leader_delay} iterations; "
+        f"followers  graph {toml_value(c.graph)}, edges per cluster {edges}, "
+        f"weights {toml_value(c.weights)}",
+        f"leaders    graph {toml_value(lead.graph)} ({graphs} distinct), "
+        f"weights {toml_value(lead.weights)}, "
+        f"agents {per_cluster(net.leaders.tolist())}",
+        f"delays     leaders tau = {model.leader_latency:g} s -> "
+        f"{iterations_text(model.leader_delay)} iterations; "
         f"clusters tau_a = {delays} iterations",
-        f"algorithm  gamma = {model.gamma:g}, beta = {model.beta:g}, self term {model.self_term!r}",
+        f"algorithm  gamma = {model.gamma:g}, beta = {model.beta:g}, "
+        f"self term {toml_value(model.self_term)}",
         f"time       {model.iterations} iterations of dt = {model.dt:g} s "
         f"({model.iterations * model.dt:g} s); states of dim {model.dim}",
         f"tolerance  {model.tolerance:g}",
@@ -104,8 +117,9 @@ def report(result: Result) -> list[str]:
     final = result.measures.final()
     lines = [
         f"engine     {result.engine}: {model.network.n_agents} agents, "
-        f"{model.network.n_clusters} clusters, delays {model.leader_delay} (leaders) / "
-        f"{', '.join(str(d) for d in model.cluster_delay)} (clusters) iterations",
+        f"{model.network.n_clusters} clusters, delays in iterations: "
+        f"leaders {iterations_text(model.leader_delay)}, "
+        f"clusters {per_cluster([iterations_text(d) for d in model.cluster_delay])}",
         f"{'measure':10} {'final':>10}   time to {model.tolerance:g}",
     ]
     lines += [
@@ -121,8 +135,17 @@ def report(result: Result) -> list[str]:
     return lines
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse with errors in two lines: a short usage line, then the error."""
+
+    def error(self, message: str) -> NoReturn:
+        positionals = [a.metavar or a.dest for a in self._get_positional_actions()]
+        usage = " ".join([self.prog, "[options]", *map(str, positionals)])
+        self.exit(USER_ERROR, f"usage: {usage} (see --help)\n{self.prog}: error: {message}\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="agentsim",
         description="Simulate two-time-scale consensus over clustered networks with delays.",
     )
@@ -186,7 +209,9 @@ def _parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _simulate(args: argparse.Namespace, scenario: Scenario, model: Model) -> Result:
+def _simulate(
+    args: argparse.Namespace, scenario: Scenario, model: Model, outputs: Outputs
+) -> Result:
     """Simulate, streaming to Rerun when ``--rrd``/``--spawn``/``--connect`` ask for it.
 
     Only then is rerun imported.  The ``des`` engine streams every iteration
@@ -195,15 +220,18 @@ def _simulate(args: argparse.Namespace, scenario: Scenario, model: Model) -> Res
     lives through it: ``gc.freeze`` keeps it out of the collector's passes over
     the many short-lived objects of a ``des`` run (measured: importing rerun
     otherwise slows ``des`` by 8 %), and ``gc.unfreeze`` hands it back after.
+
+    The ``--rrd`` recording goes to the file ``outputs`` stages, put in place
+    when ``outputs`` commits.
     """
     try:
         gc.freeze()
-        if not (args.rrd or args.spawn or args.connect):
+        if outputs.rrd is None and not args.spawn and args.connect is None:
             return simulate(model, args.engine, Progress())
         from agentsim import rerun_output
 
         gc.freeze()
-        where = {"rrd": args.rrd, "spawn": args.spawn, "connect": args.connect}
+        where = {"outputs": outputs, "spawn": args.spawn, "connect": args.connect}
         with rerun_output.recording_session("agentsim", **where) as recording:
             live = args.engine == "des"
             sink = rerun_output.RerunSink(recording, scenario=scenario, live=live)
@@ -214,17 +242,23 @@ def _simulate(args: argparse.Namespace, scenario: Scenario, model: Model) -> Res
 
 def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.overrides)
+    outputs = preflight(out=args.out, rrd=args.rrd, files=RUN_FILES)
+    if args.spawn:
+        from agentsim.rerun_output.recording import check_spawn
+
+        check_spawn()
     model = build_model(scenario)
     warning = theory.lemma2_warning(theory.analyse(model))
     if warning:
         print(f"agentsim: warning: {warning}", file=sys.stderr)
-    result = _simulate(args, scenario, model)
-    for line in report(result):
-        print(line)
-    if args.rrd:
+    with outputs:  # --out and --rrd appear together at the end, or not at all
+        result = _simulate(args, scenario, model, outputs)
+        for line in report(result):
+            print(line)
+        written = [] if args.out is None else write_outputs(outputs, result, scenario, __version__)
+    if args.rrd is not None:
         print(f"recorded   {args.rrd} (open it with: rerun {args.rrd})")
-    if args.out:
-        written = write_outputs(args.out, result, scenario, __version__)
+    if written:
         print(f"wrote      {', '.join(str(p) for p in written)}")
     return 0
 
@@ -237,27 +271,77 @@ def _check(args: argparse.Namespace) -> int:
     return 0
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the process is so that outputs clean up as on Ctrl-C."""
+
+
+def _terminate(signum, frame) -> None:
+    raise Terminated
+
+
+def warning_line(message: warnings.WarningMessage) -> str:
+    """A warning as one line: agentsim's own by their message, others by category and place."""
+    text = " ".join(str(message.message).split())
+    if issubclass(message.category, AgentsimWarning):
+        return f"agentsim: warning: {text}"
+    where = f"{Path(message.filename).name}:{message.lineno}"
+    return f"agentsim: warning: {message.category.__name__}: {text} ({where})"
+
+
+@contextlib.contextmanager
+def _one_line_warnings(stream=None) -> Iterator[None]:
+    """Print every warning raised inside as one line on ``stream``, each distinct line once.
+
+    Warnings are shown as they happen, never collected into a list that the
+    printing itself could grow.  Python's filters still decide what is shown;
+    agentsim's own warnings are always shown.
+    """
+    seen: set[str] = set()
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        text = warning_line(warnings.WarningMessage(message, category, filename, lineno))
+        if text not in seen:
+            seen.add(text)
+            print(text, file=stream or sys.stderr, flush=True)
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", AgentsimWarning)
+        warnings.showwarning = show
+        yield
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """Within: SIGTERM raises :class:`Terminated`, so ``finally`` blocks remove partial files."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``agentsim`` console script; returns the exit status."""
     args = _parser().parse_args(argv)
     commands = {"run": _run, "check": _check, **cli_batch.COMMANDS}
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", AssumptionWarning)
+    with _one_line_warnings(), _sigterm_as_interrupt():
         try:
-            status = commands[args.command](args)
+            return commands[args.command](args)
         except AgentsimError as exc:
             print(f"agentsim: error: {exc}", file=sys.stderr)
-            status = USER_ERROR
+            return USER_ERROR
+        except Terminated:
+            print("agentsim: terminated; no output was written", file=sys.stderr)
+            return 128 + signal.SIGTERM
         except KeyboardInterrupt:
             print("agentsim: interrupted; no output was written", file=sys.stderr)
-            status = 130
-        finally:
-            for w in caught:
-                if issubclass(w.category, AssumptionWarning):
-                    print(f"agentsim: warning: {w.message}", file=sys.stderr)
-                else:
-                    warnings.showwarning(w.message, w.category, w.filename, w.lineno)
-    return status
+            return 130
+        except BrokenPipeError:  # e.g. ``agentsim check ... | head``: the reader left
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return 128 + signal.SIGPIPE
 
 
 if __name__ == "__main__":

@@ -18,16 +18,18 @@ from pathlib import Path
 from agentsim import __version__
 from agentsim.compare import compare_lines, record_variants
 from agentsim.engines import ENGINES
-from agentsim.errors import AgentsimError, AssumptionWarning
+from agentsim.errors import AgentsimError, AgentsimWarning
 from agentsim.executors import ExecutorSpec, open_executor, parse_executor
 from agentsim.expect import check_scenario
 from agentsim.scenario import load_scenario
 from agentsim.sweep import Plan, SweepResult, execute, plan
-from agentsim.sweep_output import table_lines, write_sweep
+from agentsim.sweep_output import SWEEP_FILES, table_lines, write_sweep
+from agentsim.transaction import preflight
 
 __all__ = ["COMMANDS", "ProgressBar", "add_parsers"]
 
 FAILED = 1
+USER_ERROR = 2
 
 
 class UsageError(AgentsimError):
@@ -78,50 +80,71 @@ def _execute(sweep: Plan, jobs: int | None, where: ExecutorSpec) -> SweepResult:
     with open_executor(where, jobs or os.cpu_count() or 1, len(sweep.runs)) as executor:
         result = execute(sweep, executor, ProgressBar())
     for note in result.warnings:
-        warnings.warn(note, AssumptionWarning, stacklevel=1)
+        warnings.warn(note, AgentsimWarning, stacklevel=1)
     return result
 
 
 def _sweep(args: argparse.Namespace) -> int:
     where = _where(args)
     sweep = _plan(args, args.replicates)
-    result = _execute(sweep, args.jobs, where)
-    for line in table_lines(result):
-        print(line)
-    if args.out:
-        written = write_sweep(args.out, result, __version__)
+    outputs = preflight(out=args.out, files=SWEEP_FILES)
+    with outputs:  # the files appear together at the end, or not at all
+        result = _execute(sweep, args.jobs, where)
+        for line in table_lines(result):
+            print(line)
+        written = [] if args.out is None else write_sweep(outputs, result, __version__)
+    if written:
         print(f"wrote      {', '.join(str(p) for p in written)}")
     return 0
 
 
 def _compare(args: argparse.Namespace) -> int:
     where = _where(args)
-    if args.rrd and where.kind != "local":
+    if args.rrd is not None and where.kind != "local":
         raise UsageError(f"--rrd records the variants here, one after another: not on {where}")
     sweep = _plan(args, 1)
-    # A recording runs the variants here, one after another; else they run in parallel.
-    result = record_variants(sweep, args.rrd) if args.rrd else _execute(sweep, args.jobs, where)
-    for line in compare_lines(result):
-        print(line)
-    if args.rrd:
+    outputs = preflight(rrd=args.rrd)
+    with outputs:  # the recording appears at the end, or not at all
+        # A recording runs the variants here, one after another; else they run in parallel.
+        if args.rrd is None:
+            result = _execute(sweep, args.jobs, where)
+        else:
+            result = record_variants(sweep, outputs)
+        for line in compare_lines(result):
+            print(line)
+    if args.rrd is not None:
         print(f"recorded   {args.rrd} (open it with: rerun {args.rrd})")
     return 0
 
 
 def _test(args: argparse.Namespace) -> int:
+    """Check every scenario, reporting each file, even after one fails or cannot run.
+
+    Exit status: 2 if any file could not be run (a user error, as everywhere),
+    else 1 if any expectation failed, else 0.
+    """
     paths = [Path(p) for p in args.scenarios] or sorted(Path("scenarios").glob("*.toml"))
     if not paths:
         raise UsageError("no scenarios given, and no scenarios/*.toml here")
-    reports = []
+    reports, errors = [], 0
     for path in paths:
-        report = check_scenario(load_scenario(path), args.engine)
+        try:
+            report = check_scenario(load_scenario(path), args.engine)
+        except AgentsimError as exc:
+            errors += 1
+            where = "" if str(path) in str(exc) else f"{path}: "
+            print(f"agentsim: error: {where}{exc}", file=sys.stderr)
+            continue
         reports.append(report)
         for line in report.lines(args.verbose):
             print(line)
     failed = sum(not r.ok for r in reports)
     empty = sum(not r.checks for r in reports)
     passed = len(reports) - failed - empty
-    print(f"{len(reports)} scenarios: {passed} passed, {failed} failed, {empty} without [expect]")
+    counts = f"{passed} passed, {failed} failed, {errors} could not run, {empty} without [expect]"
+    print(f"{len(paths)} scenarios: {counts}")
+    if errors:
+        return USER_ERROR
     return FAILED if failed else 0
 
 

@@ -40,7 +40,7 @@ from importlib.metadata import PackageNotFoundError, version
 from typing import Any, Literal
 from urllib.parse import urlsplit
 
-from agentsim.errors import ExecutorError
+from agentsim.errors import ExecutorError, did_you_mean
 from agentsim.sweep import SerialExecutor
 
 __all__ = [
@@ -86,6 +86,15 @@ class ExecutorSpec:
         return "local" if self.address is None else f"dask://{self.address[len('tcp://') :]}"
 
 
+def _hint(scheme: str, sep: str, rest: str) -> str:
+    """A did-you-mean for a misspelt ``local`` or ``dask://`` (``tcp://`` is Dask's own)."""
+    if not sep:
+        return did_you_mean(scheme, ["local"])
+    if scheme == "tcp" or did_you_mean(scheme, ["dask"]):
+        return f" (did you mean dask://{rest}?)"
+    return ""
+
+
 def parse_executor(text: str | None) -> ExecutorSpec:
     """Parse an ``--executor`` spec: ``local`` (also None), or ``dask://HOST[:PORT]``.
 
@@ -102,10 +111,9 @@ def parse_executor(text: str | None) -> ExecutorSpec:
     """
     if text is None or text == "local":
         return ExecutorSpec("local")
-    scheme, sep, _ = text.partition("://")
+    scheme, sep, rest = text.partition("://")
     if not sep or scheme != "dask":
-        hint = f" (did you mean dask://{text[len('tcp://') :]}?)" if scheme == "tcp" else ""
-        raise ExecutorError(f"--executor {text!r}: {_EXPECTED}{hint}")
+        raise ExecutorError(f"--executor {text!r}: {_EXPECTED}{_hint(scheme, sep, rest)}")
     parts = urlsplit(text)
     try:
         port = parts.port

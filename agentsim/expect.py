@@ -29,7 +29,7 @@ from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import Any
 
-from agentsim.errors import AssumptionWarning
+from agentsim.errors import AgentsimWarning
 from agentsim.scenario import SWEEP_EXPECT, Scenario
 from agentsim.sweep import SerialExecutor, SweepError, SweepResult, execute, plan, run_one
 
@@ -164,5 +164,5 @@ def check_scenario(
         checks += check_sweep(expect, result, scenario.sweep.measure)
         notes.update(dict.fromkeys(result.warnings))
     for note in notes:
-        warnings.warn(note, AssumptionWarning, stacklevel=2)
+        warnings.warn(note, AgentsimWarning, stacklevel=2)
     return Report(scenario, engine, tuple(checks))

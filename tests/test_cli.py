@@ -48,7 +48,7 @@ def run_cli(*args: str) -> subprocess.CompletedProcess:
 def test_run_prints_summary_with_delays_and_times(tiny, capsys):
     assert main(["run", str(tiny)]) == 0
     out = capsys.readouterr().out
-    assert "8 agents, 2 clusters, delays 3 (leaders) / 1, 1 (clusters) iterations" in out
+    assert "8 agents, 2 clusters, delays in iterations: leaders 3, clusters 1, 1" in out
     for name in ("intra", "leaders", "global"):
         assert any(line.startswith(name) for line in out.splitlines())
     assert "messages" in out and "wall" in out
@@ -100,8 +100,8 @@ def test_out_writes_the_three_files(tiny, tmp_path, capsys):
 
 
 def test_des_summary_counts_messages(tiny, tmp_path, capsys):
-    assert main(["run", str(tiny), "--out", str(tmp_path)]) == 0
-    m = json.loads((tmp_path / "summary.json").read_text())["messages"]
+    assert main(["run", str(tiny), "--out", str(tmp_path / "out")]) == 0
+    m = json.loads((tmp_path / "out" / "summary.json").read_text())["messages"]
     assert m["sent"] == m["delivered"] + m["in_flight"] and m["delivered"] > 0
 
 
@@ -120,7 +120,7 @@ def test_failed_write_leaves_no_file(tiny, tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(output, "_json", failing_json)
     out = tmp_path / "out"
     assert main(["run", str(tiny), "--out", str(out)]) == 2
-    assert calls and list(out.iterdir()) == []
+    assert calls and sorted(p.name for p in tmp_path.iterdir()) == ["tiny.toml"]
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "No space left on device" in err[0]
     monkeypatch.setattr(output, "_json", real)
@@ -131,7 +131,7 @@ def test_failed_write_leaves_no_file(tiny, tmp_path, monkeypatch, capsys):
     [
         (["run", "missing.toml"], "missing.toml: no such scenario file"),
         (["run", "{small}", "--set", "algorithm.gamma=2"], "algorithm.gamma = 2"),
-        (["run", "{small}", "--set", "leaders.latncy=3"], "did you mean 'latency'"),
+        (["run", "{small}", "--set", "leaders.latncy=3"], 'did you mean "latency"'),
         (["run", "{small}", "--set", "nokey"], "expected KEY=VALUE"),
         (["check", "{small}", "--set", "leaders.graph=path"], "Assumption 2"),
         (["run", "{small}", "--set", "time.dt=nan"], "time.dt"),
@@ -162,11 +162,12 @@ def test_every_command_has_help():
 
 
 def test_record_every_thins_the_written_trajectory(tiny, tmp_path, capsys):
-    assert main(["run", str(tiny), "--set", "time.record_every=10", "--out", str(tmp_path)]) == 0
-    traj = np.load(tmp_path / "trajectory.npz")
+    out = tmp_path / "out"
+    assert main(["run", str(tiny), "--set", "time.record_every=10", "--out", str(out)]) == 0
+    traj = np.load(out / "trajectory.npz")
     assert traj["x"].shape == (4, 8, 1)
     np.testing.assert_array_equal(traj["iteration"], [0, 10, 20, 30])
     np.testing.assert_array_equal(traj["t"], [0.0, 10.0, 20.0, 30.0])
-    summary = json.loads((tmp_path / "summary.json").read_text())
+    summary = json.loads((out / "summary.json").read_text())
     assert summary["scenario"]["time"]["record_every"] == 10
     assert summary["measures"]["global"]["final"] == pytest.approx(float(np.ptp(traj["x"][-1])))

@@ -84,7 +84,7 @@ def test_sweep_uses_the_scenarios_sweep_table(tmp_path, capsys):
 @pytest.mark.parametrize(
     ("extra", "fragments"),
     [
-        (["--vary", "leaders.latncy=1,2"], ["--vary: leaders.latncy", "did you mean 'latency'"]),
+        (["--vary", "leaders.latncy=1,2"], ["--vary: leaders.latncy", 'did you mean "latency"']),
         (["--vary", "leaders.latency=1,-2"], ["--vary: leaders.latency = -2", ">= 0"]),
         (["--vary", "leaders.latency"], ["expected KEY=SPEC"]),
         (["--vary", "leaders.latency=0:4:0"], ["non-zero"]),
@@ -141,18 +141,25 @@ def test_test_command_pass_fail_and_error(tmp_path, tiny, capsys):
     assert main(["test", str(good), "--engine", "matrix"]) == 0
     out = capsys.readouterr().out
     assert out.startswith(f"PASS  {good} (tiny, matrix): 2 expectations")
-    assert "1 scenarios: 1 passed, 0 failed, 0 without [expect]" in out
+    assert "1 scenarios: 1 passed, 0 failed, 0 could not run, 0 without [expect]" in out
     assert main(["test", str(good), str(bad), str(tiny), "--engine", "matrix"]) == 1
     out = capsys.readouterr().out
     assert f"FAIL  {bad} (tiny, matrix): 2 expectations, 1 failed" in out
     assert "      FAIL  consensus = false: measured true" in out
     assert "      ok    global_time_min = 5 s" in out
     assert f"NONE  {tiny} (tiny): no [expect] table" in out
-    assert out.rstrip().endswith("3 scenarios: 1 passed, 1 failed, 1 without [expect]")
+    assert out.rstrip().endswith(
+        "3 scenarios: 1 passed, 1 failed, 0 could not run, 1 without [expect]"
+    )
     broken = tmp_path / "broken.toml"
     broken.write_text(TINY + "[expect]\nconsensos = true\n")
     assert main(["test", str(broken)]) == 2
-    one_line_error(capsys, "expect.consensos", "did you mean 'consensus'")
+    one_line_error(capsys, "expect.consensos", 'did you mean "consensus"')
+    assert main(["test", str(broken), str(good), str(broken), "--engine", "matrix"]) == 2
+    captured = capsys.readouterr()
+    assert captured.err.count("expect.consensos") == 2
+    assert f"PASS  {good}" in captured.out
+    assert "3 scenarios: 1 passed, 0 failed, 2 could not run, 0 without [expect]" in captured.out
 
 
 def test_test_command_defaults_to_scenarios_here(tmp_path, monkeypatch, capsys):

@@ -83,6 +83,8 @@ def test_parse_executor(text, expected):
         ("dask", "expected local or dask://HOST:PORT"),
         ("ray://host:1", "expected local or dask://HOST:PORT"),
         ("tcp://10.0.0.5:8786", "did you mean dask://10.0.0.5:8786?"),
+        ("loacl", 'did you mean "local"?'),
+        ("dsak://host:1", "did you mean dask://host:1?"),
         ("dask://", "no host"),
         ("dask://:8786", "no host"),
         ("dask://host:port", "1-65535"),
