@@ -791,7 +791,7 @@ def scenario_data(draw) -> dict:
     return {
         "name": draw(st.text(min_size=1).filter(str.strip)),
         "description": draw(st.text()),
-        "seed": draw(st.integers(0, 2**63)),
+        "seed": draw(st.integers(0, 2**63 - 1)),
         "allow_assumption_violations": draw(st.booleans()),
         "time": {"dt": draw(finite(1e-6, 1e3)), "iterations": draw(st.integers(1, 10**6))},
         "algorithm": {
