@@ -207,16 +207,25 @@ NUMERIC_KEYS = [
     "leaders.latency",
     "leaders.period",
     "metrics.tolerance",
+    "clusters.neighbors clusters.graph=ring",
+    "clusters.radius clusters.graph=geometric",
+    "clusters.p clusters.graph=erdos_renyi",
+    "clusters.max_tries clusters.graph=geometric",
+    "leaders.p leaders.graph=random",
+    "leaders.max_tries leaders.graph=random",
+    "leaders.period leaders.graph=random",
 ]
 EXTREMES = ["0", "-1", "9223372036854775807", "-9223372036854775808", "1.7e308", "-1.7e308"]
 EXTREMES += ["5e-324", "inf", "nan", "1e-300"]
 
 
-@pytest.mark.parametrize("key", NUMERIC_KEYS)
-def test_every_numeric_key_at_its_extremes_runs_or_is_refused_in_one_line(work, capsys, key):
+@pytest.mark.parametrize("case", NUMERIC_KEYS)
+def test_every_numeric_key_at_its_extremes_runs_or_is_refused_in_one_line(work, capsys, case):
+    key, *needs = case.split()
+    context = [arg for need in needs for arg in ("--set", need)]
     for value in EXTREMES:
         for command in (["check"], ["run", "--engine", "matrix"]):
-            argv = [command[0], "tiny.toml", *command[1:], "--set", f"{key}={value}"]
+            argv = [command[0], "tiny.toml", *command[1:], *context, "--set", f"{key}={value}"]
             status = main(argv)
             err = capsys.readouterr().err
             assert status in (0, 2), (argv, err)
