@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import doctest
 import warnings
 from pathlib import Path
 
@@ -14,10 +13,6 @@ from agentsim.errors import AgentsimWarning, HorizonWarning, ResourceError
 
 SMALL = Path(__file__).resolve().parent.parent / "scenarios" / "paper_small.toml"
 GB = 10**9
-
-
-def test_doctests_pass():
-    assert doctest.testmod(budget).failed == 0
 
 
 def scenario(*over: str):

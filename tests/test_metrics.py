@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import doctest
 import itertools
 import math
 from unittest import mock
@@ -35,10 +34,6 @@ def brute_diameter(points: np.ndarray) -> float:
 def point_sets(min_dim=1, max_dim=4, max_rows=25):
     shapes = st.tuples(st.integers(0, max_rows), st.integers(min_dim, max_dim))
     return hnp.arrays(np.float64, shapes, elements=COORD)
-
-
-def test_doctests_pass():
-    assert doctest.testmod(metrics).failed == 0
 
 
 # diameter

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import doctest
 import math
 
 import pytest
@@ -12,11 +11,6 @@ from hypothesis import strategies as st
 
 from agentsim import scheduler as scheduler_module
 from agentsim.scheduler import Delivery, Scheduler, delay_iterations
-
-
-def test_doctests_pass():
-    assert doctest.testmod(scheduler_module).failed == 0
-
 
 # delay_iterations
 

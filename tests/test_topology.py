@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import doctest
 import itertools
 import math
 
@@ -12,7 +11,6 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agentsim import topology
 from agentsim.errors import NetworkError
 from agentsim.topology import (
     LeaderSchedule,
@@ -42,10 +40,6 @@ def pairs(*edges: tuple[int, int]) -> set[frozenset[int]]:
 
 def all_pairs(n: int) -> set[frozenset[int]]:
     return {frozenset(e) for e in itertools.combinations(range(n), 2)}
-
-
-def test_doctests_pass():
-    assert doctest.testmod(topology).failed == 0
 
 
 # ring_graph

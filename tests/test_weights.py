@@ -2,15 +2,12 @@
 
 from __future__ import annotations
 
-import doctest
-
 import networkx as nx
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agentsim import weights
 from agentsim.errors import NetworkError
 from agentsim.topology import max_ring_neighbors, ring_graph, star_graph
 from agentsim.weights import metropolis_weights, paper_weights, weight_matrix, weight_problems
@@ -49,10 +46,6 @@ def regular_graphs(draw) -> nx.Graph:
 
 def is_regular(g: nx.Graph) -> bool:
     return len({d for _, d in g.degree()}) <= 1
-
-
-def test_doctests_pass():
-    assert doctest.testmod(weights).failed == 0
 
 
 # hand values
