@@ -24,7 +24,7 @@ import warnings
 from collections import Counter
 from dataclasses import dataclass
 
-from agentsim.errors import HorizonWarning, ResourceError, toml_value
+from agentsim.errors import HorizonWarning, ResourceError, check_choice, toml_value
 from agentsim.scenario import Scenario
 from agentsim.scheduler import delay_iterations
 from agentsim.scheduler import iterations_text as _count
@@ -62,6 +62,9 @@ MATRIX_EDGE_BYTES = 150
 #: Per edge while drawing the network (networkx graph of a cluster, edge arrays): measured
 #: ~100-140 for clusters of 80, ~215 (complete) to ~270 (geometric) for one large cluster.
 BUILD_EDGE_BYTES = 280
+#: A geometric graph's edges are estimated as its expected share of the pairs times this,
+#: so a draw above the mean (the spread is a few percent for 20+ followers) still fits.
+GEOMETRIC_MARGIN = 1.25
 #: Per agent while drawing the network (index arrays, positions): measured ~90.
 BUILD_AGENT_BYTES = 100
 #: Per message in flight in the des engine (a Message tuple, a numpy view of a ring row,
@@ -177,7 +180,23 @@ def _follower_edges(s: Scenario, n: int, a: int) -> int:
         return math.ceil((c.p or 1.0) * pairs)
     if c.graph == "edges":
         return len(c.edges[a]) if c.edges else 0
-    return pairs  # complete, geometric (at worst complete)
+    if c.graph == "geometric":
+        return min(pairs, math.ceil(GEOMETRIC_MARGIN * geometric_fraction(c.radius) * pairs))
+    return pairs
+
+
+def geometric_fraction(radius: float) -> float:
+    """Probability that two uniform points of the unit square lie within ``radius``.
+
+    ``pi r^2 - 8 r^3 / 3 + r^4 / 2`` for ``r <= 1`` (the expected share of the
+    pairs a random geometric graph links); 1 beyond, an upper bound.
+
+    >>> round(geometric_fraction(0.3), 4), geometric_fraction(2.0)
+    (0.2148, 1.0)
+    """
+    if radius > 1:
+        return 1.0
+    return math.pi * radius**2 - 8 * radius**3 / 3 + radius**4 / 2
 
 
 def _leader_edges(s: Scenario) -> int:
@@ -375,8 +394,7 @@ def estimate(scenario: Scenario, engine: str | None = None) -> Estimate:
     """
     if engine is None:
         return max((estimate(scenario, e) for e in ENGINES), key=lambda est: est.total)
-    if engine not in ENGINES:
-        raise ValueError(f"unknown engine {engine!r}; valid: {', '.join(ENGINES)}")
+    check_choice("engine", engine, ENGINES)
     z = _sizes(scenario)
     own = _des_parts(scenario, z) if engine == "des" else _matrix_parts(scenario, z)
     return Estimate(engine, tuple(_common_parts(scenario, z) + own))

@@ -214,3 +214,12 @@ def test_bytes_are_written_in_decimal_units():
     assert budget._bytes(21.3 * GB) == "21.3 GB"
     assert budget._bytes(1.6e22) == "16 ZB" and budget._bytes(5e40) == "5e+40 B"
     assert budget._bytes(np.float64(999)) == "999 B"
+
+
+@pytest.mark.parametrize(("size", "radius"), [(80, 0.3), (400, 0.3), (200, 0.1), (100, 0.8)])
+def test_geometric_edges_are_estimated_above_real_draws_but_not_far(size, radius):
+    s = scenario("clusters.graph=geometric", f"clusters.size={size}", f"clusters.radius={radius}")
+    model = build_model(s)
+    drawn = max(g.number_of_edges() for g in model.network.follower_graphs)
+    estimated = budget._follower_edges(s, size - 1, 0)
+    assert drawn <= estimated <= 1.5 * drawn
