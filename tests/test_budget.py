@@ -218,7 +218,8 @@ def test_bytes_are_written_in_decimal_units():
 
 @pytest.mark.parametrize(("size", "radius"), [(80, 0.3), (400, 0.3), (200, 0.1), (100, 0.8)])
 def test_geometric_edges_are_estimated_above_real_draws_but_not_far(size, radius):
-    s = scenario("clusters.graph=geometric", f"clusters.size={size}", f"clusters.radius={radius}")
+    graph = ["clusters.graph=geometric", f"clusters.size={size}", f"clusters.radius={radius}"]
+    s = scenario(*graph, "clusters.weights=metropolis", "leaders.weights=metropolis")
     model = build_model(s)
     drawn = max(g.number_of_edges() for g in model.network.follower_graphs)
     estimated = budget._follower_edges(s, size - 1, 0)
