@@ -8,9 +8,10 @@ over clustered networks with communication delays.
 (201, 6, 1)
 """
 
-from agentsim.engines import ENGINES, Result, simulate
+from agentsim.engines import ENGINES, simulate
 from agentsim.errors import AgentsimError
 from agentsim.model import Model, build_model
+from agentsim.result import Result
 from agentsim.scenario import Scenario, load_scenario, parse_scenario
 
 __version__ = "0.1.0"

@@ -12,66 +12,60 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import gc
 import os
+import re
 import signal
 import sys
 import threading
-import time
 import warnings
+from collections import Counter
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-import numpy as np
-
 from agentsim import __version__, cli_batch, theory
 from agentsim.engines import ENGINES, Result, simulate
-from agentsim.errors import AgentsimError, AgentsimWarning, toml_value
-from agentsim.listing import per_cluster
+from agentsim.errors import AgentsimError, AgentsimWarning, Terminated, toml_value
+from agentsim.listing import LIMIT, per_cluster
 from agentsim.metrics import MEASURES
 from agentsim.model import Model, build_model
 from agentsim.output import RUN_FILES, write_outputs
+from agentsim.progress import Progress, print_above
 from agentsim.scenario import Scenario, load_scenario
 from agentsim.scheduler import iterations_text
-from agentsim.sinks import Sink, Sinks
+from agentsim.sinks import Sinks
 from agentsim.transaction import Outputs, preflight
 
 __all__ = ["main"]
 
 USER_ERROR = 2
 RERUN_URL = "rerun+http://127.0.0.1:9876/proxy"  # rerun_output.DEFAULT_URL, without importing rerun
-
-
-class Progress(Sink):
-    """Iteration counter on stderr, redrawn at most every 0.2 s, only on a terminal."""
-
-    def __init__(self, stream=sys.stderr, every: float = 0.2):
-        self.stream = stream
-        self.every = every
-        self.enabled = stream.isatty()
-
-    def start(self, model: Model) -> None:
-        self.total = model.iterations
-        self.last = 0.0
-
-    def iteration(self, k: int, x: np.ndarray, measures: dict[str, float]) -> None:
-        now = time.monotonic()
-        if self.enabled and (now - self.last >= self.every or k == self.total):
-            self.last = now
-            self.stream.write(f"\riteration {k}/{self.total}")
-            self.stream.flush()
-
-    def finish(self, result: Result) -> None:
-        if self.enabled:
-            self.stream.write("\r" + " " * 40 + "\r")
-            self.stream.flush()
+_ASSUMPTION = re.compile(r"Assumption \d+")
 
 
 def _format_time(k: int | None, dt: float) -> str:
     if k is None:
         return "not reached"
     return f"{k} iterations ({k * dt:g} s)"
+
+
+def violation_lines(violations: Sequence[str], limit: int = LIMIT) -> list[str]:
+    """One line per violation, or, beyond ``limit`` of them, the first few and a count.
+
+    >>> violation_lines(["Assumption 1: cluster 0", "Assumption 1: cluster 1"])
+    ['violation  Assumption 1: cluster 0', 'violation  Assumption 1: cluster 1']
+    >>> many = [f"Assumption 1: cluster {a}" for a in range(130)] + ["Assumption 3: leaders"]
+    >>> violation_lines(many)[-1]
+    'violation  ... and 128 more, 131 in all (Assumption 1: 130, Assumption 3: 1)'
+    """
+    shown = violations if len(violations) <= limit else violations[: limit // 2]
+    lines = [f"violation  {v}" for v in shown]
+    if len(shown) < len(violations):
+        counts = Counter(m[0] for v in violations if (m := _ASSUMPTION.search(v)))
+        which = ", ".join(f"{name}: {n}" for name, n in sorted(counts.items()))
+        rest = len(violations) - len(shown)
+        lines.append(f"violation  ... and {rest} more, {len(violations)} in all ({which})")
+    return lines
 
 
 def describe(scenario: Scenario, model: Model) -> list[str]:
@@ -97,14 +91,13 @@ def describe(scenario: Scenario, model: Model) -> list[str]:
         f"delays     leaders tau = {model.leader_latency:g} s -> "
         f"{iterations_text(model.leader_delay)} iterations; "
         f"clusters tau_a = {delays} iterations",
-        f"algorithm  gamma = {model.gamma:g}, beta = {model.beta:g}, "
-        f"self term {toml_value(model.self_term)}",
+        f"algorithm  {model.algorithm.describe()}",
         f"time       {model.iterations} iterations of dt = {model.dt:g} s "
         f"({model.iterations * model.dt:g} s); states of dim {model.dim}",
         f"tolerance  {model.tolerance:g}",
     ]
     if model.violations:
-        lines += [f"violation  {v}" for v in model.violations]
+        lines += violation_lines(model.violations)
     else:
         lines.append("assumptions 1-3 hold")
     return lines + theory.describe(theory.analyse(model))
@@ -116,7 +109,8 @@ def report(result: Result) -> list[str]:
     times = result.times()
     final = result.measures.final()
     lines = [
-        f"engine     {result.engine}: {model.network.n_agents} agents, "
+        f"engine     {result.engine}, algorithm {model.algorithm.name}: "
+        f"{model.network.n_agents} agents, "
         f"{model.network.n_clusters} clusters, delays in iterations: "
         f"leaders {iterations_text(model.leader_delay)}, "
         f"clusters {per_cluster([iterations_text(d) for d in model.cluster_delay])}",
@@ -216,28 +210,25 @@ def _simulate(
 
     Only then is rerun imported.  The ``des`` engine streams every iteration
     as it completes; ``matrix`` is done in moments and sends its finished
-    trajectory in one go.  What exists before the run (modules, the model)
-    lives through it: ``gc.freeze`` keeps it out of the collector's passes over
-    the many short-lived objects of a ``des`` run (measured: importing rerun
-    otherwise slows ``des`` by 8 %), and ``gc.unfreeze`` hands it back after.
+    trajectory in one go.  :func:`~agentsim.engines.simulate` pauses the
+    garbage collector for the run, as for every caller.
 
     The ``--rrd`` recording goes to the file ``outputs`` stages, put in place
     when ``outputs`` commits.
     """
+    progress = Progress()
     try:
-        gc.freeze()
         if outputs.rrd is None and not args.spawn and args.connect is None:
-            return simulate(model, args.engine, Progress())
+            return simulate(model, args.engine, progress)
         from agentsim import rerun_output
 
-        gc.freeze()
         where = {"outputs": outputs, "spawn": args.spawn, "connect": args.connect}
         with rerun_output.recording_session("agentsim", **where) as recording:
             live = args.engine == "des"
             sink = rerun_output.RerunSink(recording, scenario=scenario, live=live)
-            return simulate(model, args.engine, Sinks([Progress(), sink]))
+            return simulate(model, args.engine, Sinks([progress, sink]))
     finally:
-        gc.unfreeze()
+        progress.close()  # a run that fails leaves no bar behind
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -271,10 +262,6 @@ def _check(args: argparse.Namespace) -> int:
     return 0
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM, raised where the process is so that outputs clean up as on Ctrl-C."""
-
-
 def _terminate(signum, frame) -> None:
     raise Terminated
 
@@ -302,7 +289,7 @@ def _one_line_warnings(stream=None) -> Iterator[None]:
         text = warning_line(warnings.WarningMessage(message, category, filename, lineno))
         if text not in seen:
             seen.add(text)
-            print(text, file=stream or sys.stderr, flush=True)
+            print_above(text, stream or sys.stderr)  # not glued to a progress bar
 
     with warnings.catch_warnings():
         warnings.simplefilter("always", AgentsimWarning)

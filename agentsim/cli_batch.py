@@ -18,40 +18,19 @@ from pathlib import Path
 from agentsim import __version__
 from agentsim.compare import compare_lines, record_variants
 from agentsim.engines import ENGINES
-from agentsim.errors import AgentsimError, AgentsimWarning
+from agentsim.errors import AgentsimError, AgentsimWarning, UsageError
 from agentsim.executors import ExecutorSpec, open_executor, parse_executor
 from agentsim.expect import check_scenario
+from agentsim.progress import ProgressBar
 from agentsim.scenario import load_scenario
 from agentsim.sweep import Plan, SweepResult, execute, plan
 from agentsim.sweep_output import SWEEP_FILES, table_lines, write_sweep
 from agentsim.transaction import preflight
 
-__all__ = ["COMMANDS", "ProgressBar", "add_parsers"]
+__all__ = ["COMMANDS", "ProgressBar", "UsageError", "add_parsers"]
 
 FAILED = 1
 USER_ERROR = 2
-
-
-class UsageError(AgentsimError):
-    """A command-line option has a value it cannot take."""
-
-
-class ProgressBar:
-    """``[#####.....] 3/12 runs`` on stderr, redrawn per finished run, only on a terminal."""
-
-    def __init__(self, stream=None, width: int = 30):
-        self.stream = stream or sys.stderr
-        self.width = width
-        self.enabled = self.stream.isatty()
-
-    def __call__(self, done: int, total: int) -> None:
-        if not self.enabled:
-            return
-        filled = self.width * done // max(total, 1)
-        bar = "#" * filled + "." * (self.width - filled)
-        end = "\r" + " " * (self.width + 30) + "\r" if done == total else ""
-        self.stream.write(f"\r[{bar}] {done}/{total} runs{end}")
-        self.stream.flush()
 
 
 def _positive(name: str, value: int | None) -> None:
@@ -77,8 +56,11 @@ def _plan(args: argparse.Namespace, replicates: int | None) -> Plan:
 
 
 def _execute(sweep: Plan, jobs: int | None, where: ExecutorSpec) -> SweepResult:
-    with open_executor(where, jobs or os.cpu_count() or 1, len(sweep.runs)) as executor:
-        result = execute(sweep, executor, ProgressBar())
+    with (
+        open_executor(where, jobs or os.cpu_count() or 1, len(sweep.runs)) as executor,
+        ProgressBar() as progress,  # cleared even when a run fails
+    ):
+        result = execute(sweep, executor, progress)
     for note in result.warnings:
         warnings.warn(note, AgentsimWarning, stacklevel=1)
     return result

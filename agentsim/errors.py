@@ -3,7 +3,9 @@
 Every error a user can cause derives from :class:`AgentsimError`, so the command
 line can print it as one line and exit with status 2.  Errors carry the
 offending value and what would have been valid, as attributes and in the
-message.
+message.  Every exception and warning class of agentsim is defined here; the
+modules that raise them re-export the names they have always offered
+(``agentsim.sweep.SweepError``, ``agentsim.cli_batch.UsageError``).
 """
 
 from __future__ import annotations
@@ -12,7 +14,7 @@ import datetime
 import difflib
 import math
 import re
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 
 __all__ = [
     "MISSING",
@@ -26,6 +28,11 @@ __all__ = [
     "OutputError",
     "ResourceError",
     "ScenarioError",
+    "SweepError",
+    "Terminated",
+    "UnknownChoiceError",
+    "UsageError",
+    "check_choice",
     "did_you_mean",
     "toml_value",
 ]
@@ -117,7 +124,38 @@ class NetworkError(AgentsimError):
 
 
 class AssumptionError(AgentsimError):
-    """The network violates one of the paper's Assumptions 1-3."""
+    """The network violates one or more of the paper's Assumptions 1-3.
+
+    The message is one line: the first violation, how many more there are,
+    and how to simulate anyway.
+
+    Parameters
+    ----------
+    violations : sequence of str
+        Every violation, each one line without the source, for example
+        ``'Assumption 1: cluster 0 (weights = "paper"): ...'``; at least one.
+    source : str
+        The scenario the network came from, or ``""``.
+
+    Attributes
+    ----------
+    violations : tuple of str
+    source : str
+    """
+
+    def __init__(self, violations: Sequence[str], source: str = ""):
+        if isinstance(violations, str) or not violations:
+            raise TypeError(f"violations must be a non-empty sequence of str, not {violations!r}")
+        self.violations, self.source = tuple(violations), source
+        first = f"{source}: {self.violations[0]}" if source else self.violations[0]
+        n = len(self.violations)
+        more = f" (and {n - 1} more)" if n > 1 else ""
+        hint = " (metropolis weights are valid on any graph)" if "weights =" in first else ""
+        advice = "set allow_assumption_violations = true to simulate anyway"
+        super().__init__(" ".join(f"{first}{more}{hint}; {advice}".split()))
+
+    def __reduce__(self):  # picklable, for errors that cross to another process
+        return type(self), (self.violations, self.source)
 
 
 class AgentsimWarning(UserWarning):
@@ -159,6 +197,62 @@ class OutputError(AgentsimError):
 
 class ExecutorError(AgentsimError):
     """Runs cannot be executed where asked: a bad ``--executor``, or a cluster out of reach."""
+
+
+class SweepError(AgentsimError):
+    """A run of a sweep failed (its network could not be built, for example)."""
+
+
+class UsageError(AgentsimError):
+    """A command-line option has a value it cannot take."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the process is so that outputs clean up as on Ctrl-C."""
+
+
+class UnknownChoiceError(AgentsimError, ValueError):
+    """A name that is not among the allowed ones: an engine, an algorithm, ...
+
+    Also a :class:`ValueError`, which unknown names raised before.
+
+    Parameters
+    ----------
+    kind : str
+        What was being chosen, for example ``"engine"``.
+    value : object
+        The name given.
+    allowed : iterable of str
+        The valid names, in the order they are listed.
+
+    Examples
+    --------
+    >>> print(UnknownChoiceError("engine", "dse", ["des", "matrix"]))
+    unknown engine "dse" (did you mean "des"?); valid: "des", "matrix"
+    """
+
+    def __init__(self, kind: str, value: object, allowed: Iterable[str]):
+        self.kind, self.value, self.allowed = kind, value, tuple(allowed)
+        near = did_you_mean(value, self.allowed) if isinstance(value, str) else ""
+        valid = ", ".join(map(toml_value, self.allowed))
+        super().__init__(f"unknown {kind} {toml_value(value)}{near}; valid: {valid}")
+
+    def __reduce__(self):
+        return type(self), (self.kind, self.value, self.allowed)
+
+
+def check_choice(kind: str, value: object, allowed: Iterable[str]) -> None:
+    """Raise :class:`UnknownChoiceError` unless ``value`` is one of ``allowed``.
+
+    >>> check_choice("engine", "matrix", ("des", "matrix"))
+    >>> check_choice("engine", "gpu", ("des", "matrix"))
+    Traceback (most recent call last):
+    ...
+    agentsim.errors.UnknownChoiceError: unknown engine "gpu"; valid: "des", "matrix"
+    """
+    allowed = tuple(allowed)
+    if value not in allowed:
+        raise UnknownChoiceError(kind, value, allowed)
 
 
 def did_you_mean(word: str, candidates: Iterable[str]) -> str:

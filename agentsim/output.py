@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 
 from agentsim import bounds
-from agentsim.engines.base import Result
 from agentsim.metrics import MEASURES
+from agentsim.result import Result
 from agentsim.scenario import Scenario
 from agentsim.transaction import Outputs, Writer, write_files
 

@@ -9,13 +9,11 @@ modify the arrays it is given, and must copy what it keeps.
 from __future__ import annotations
 
 from collections.abc import Iterable
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from agentsim.engines.base import Result
-    from agentsim.model import Model
+from agentsim.model import Model
+from agentsim.result import Result
 
 __all__ = ["Sink", "Sinks"]
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import subprocess
 import sys
@@ -12,6 +13,11 @@ import pytest
 
 from agentsim import output
 from agentsim.cli import main
+from agentsim.engines import simulate
+from agentsim.model import build_model
+from agentsim.progress import Progress
+from agentsim.scenario import load_scenario
+from agentsim.sinks import Sinks
 
 ROOT = Path(__file__).resolve().parent.parent
 SMALL = ROOT / "scenarios" / "paper_small.toml"
@@ -171,3 +177,89 @@ def test_record_every_thins_the_written_trajectory(tiny, tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scenario"]["time"]["record_every"] == 10
     assert summary["measures"]["global"]["final"] == pytest.approx(float(np.ptp(traj["x"][-1])))
+
+
+class Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_draws_the_iterations_on_a_terminal_and_clears_them(tiny):
+    model = build_model(load_scenario(tiny))
+    tty, quiet = Terminal(), io.StringIO()
+    simulate(model, "des", Sinks([Progress(tty, every=0), Progress(quiet, every=0)]))
+    assert quiet.getvalue() == ""
+    drawn = tty.getvalue().split("\r")
+    assert any(part.startswith("iterations:  50%") and " 15/30 " in part for part in drawn)
+    assert any(" 30/30 " in part for part in drawn)
+    assert drawn[-1] == "" and drawn[-2].strip() == ""  # the last thing drawn clears the line
+
+
+def test_progress_of_a_failed_run_is_cleared(tiny, monkeypatch, capsys):
+    import agentsim.cli as cli
+
+    bars = []
+
+    class Failing(Progress):
+        def __init__(self):
+            super().__init__(Terminal(), every=0)
+            bars.append(self)
+
+        def iteration(self, k, x, measures):
+            super().iteration(k, x, measures)
+            if k == 10:
+                raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "Progress", Failing)
+    assert main(["run", str(tiny)]) == 130
+    (bar,) = bars
+    assert bar.bar is None and " 10/30 " in bar.stream.getvalue()
+    assert bar.stream.getvalue().split("\r")[-2].strip() == ""
+
+
+def test_run_draws_no_progress_on_a_captured_stderr(tiny, capsys):
+    assert main(["run", str(tiny)]) == 0
+    err = capsys.readouterr().err
+    assert "iterations:" not in err and "%|" not in err and "\r" not in err
+
+
+def test_run_and_check_stay_readable_with_130_clusters(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # messages name the file as given: "big.toml"
+    path = Path("big.toml")
+    path.write_text(
+        'name = "big"\nallow_assumption_violations = true\n[time]\niterations = 5\n'
+        '[clusters]\ncount = 130\nsize = 4\ngraph = "path"\nweights = "paper"\n'
+        'latency = 1.0\n[leaders]\ngraph = "ring"\n'
+    )
+    for args in (["run", str(path), "--engine", "matrix"], ["check", str(path)]):
+        assert main(args) == 0
+        out = capsys.readouterr().out.splitlines()
+        assert len(out) < 30 and max(map(len, out)) < 160, "\n".join(out)
+    violations = [line for line in out if line.startswith("violation")]
+    assert violations[-1] == "violation  ... and 257 more, 260 in all (Assumption 1: 260)"
+    assert len(violations) == 4
+
+
+def test_a_warning_during_a_run_is_printed_above_the_bar(tiny, monkeypatch):
+    import warnings
+
+    import agentsim.cli as cli
+
+    tty = Terminal()
+
+    class Warns(Progress):
+        def __init__(self):
+            super().__init__(tty, every=0)
+
+        def iteration(self, k, x, measures):
+            super().iteration(k, x, measures)
+            if k == 10:
+                warnings.warn("overflow in a sink", RuntimeWarning, stacklevel=1)
+
+    monkeypatch.setattr(cli, "Progress", Warns)
+    monkeypatch.setattr(sys, "stderr", tty)
+    assert main(["run", str(tiny)]) == 0
+    before, warning, after = tty.getvalue().partition("agentsim: warning: RuntimeWarning")
+    assert warning and " 10/30 " in before.split("\r")[-3]  # the bar at 10, then cleared
+    assert before.split("\r")[-2].strip() == ""
+    assert after.split("\n")[1].startswith("\riterations:  33%")  # and redrawn below

@@ -188,14 +188,33 @@ class Terminal(io.StringIO):
 
 def test_progress_bar_only_on_a_terminal():
     quiet = io.StringIO()
-    ProgressBar(quiet)(1, 4)
+    bar = ProgressBar(quiet, every=0)
+    bar(1, 4)
+    bar(4, 4)
     assert quiet.getvalue() == ""
     tty = Terminal()
-    bar = ProgressBar(tty, width=8)
+    bar = ProgressBar(tty, every=0)
     bar(1, 4)
-    assert tty.getvalue() == "\r[##......] 1/4 runs"
+    assert "runs:  25%" in tty.getvalue() and " 1/4 " in tty.getvalue()
     bar(4, 4)
-    assert "4/4 runs" in tty.getvalue() and tty.getvalue().endswith("\r")
+    assert " 4/4 " in tty.getvalue()
+    drawn = tty.getvalue().split("\r")
+    assert drawn[-1] == "" and drawn[-2].strip() == ""  # the last thing drawn clears the line
+    assert bar.bar is None
+
+
+def test_progress_bar_is_cleared_when_the_runs_fail():
+    tty = Terminal()
+    with pytest.raises(RuntimeError), ProgressBar(tty, every=0) as bar:
+        bar(1, 4)
+        raise RuntimeError("a run failed")
+    assert bar.bar is None and tty.getvalue().split("\r")[-2].strip() == ""
+
+
+def test_sweep_draws_no_bar_on_a_captured_stderr(tiny, capsys):
+    assert main(["sweep", str(tiny), "--vary", "leaders.latency=0,2", "--jobs", "1"]) == 0
+    err = capsys.readouterr().err
+    assert "runs" not in err and "%|" not in err and "\r" not in err
 
 
 def test_assumption_warnings_from_the_runs_are_printed_once(tmp_path, capsys):

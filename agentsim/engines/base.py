@@ -1,14 +1,19 @@
-"""What both engines share: the delays they use, recording a run as it goes, and its result."""
+"""What both engines share: the delays they use and recording a run as it goes.
+
+The finished run, :class:`~agentsim.result.Result`, lives in :mod:`agentsim.result`
+(re-exported here for older imports).
+"""
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from agentsim.metrics import Measures
 from agentsim.model import Model
+from agentsim.result import Result
 from agentsim.sinks import Sink
 
 __all__ = ["Delays", "Recorder", "Result", "usable_delays"]
@@ -53,47 +58,6 @@ def usable_delays(model: Model) -> Delays:
         leader=min(model.leader_delay, cap),
         leader_self=min(model.leader_self_delay, cap),
     )
-
-
-@dataclass(frozen=True)
-class Result:
-    """A finished run.
-
-    Attributes
-    ----------
-    model : Model
-    engine : str
-        ``"des"`` or ``"matrix"``.
-    x : numpy.ndarray, shape (len(recorded), N, dim)
-        ``x[n]`` is the state of every agent at iteration ``recorded[n]``.
-    recorded : numpy.ndarray of int
-        The iterations kept in ``x``: all of ``0..iterations`` unless the
-        scenario sets ``[time] record_every``.
-    measures : Measures
-        The three measures at every iteration.
-    wall_seconds : float
-        Wall-clock time of the simulation (not of building the network).
-    messages : dict of str to int
-        Point-to-point messages ``sent``, ``delivered`` and ``in_flight`` at the
-        end; empty for the matrix engine, which passes no messages.
-    """
-
-    model: Model
-    engine: str
-    x: np.ndarray
-    recorded: np.ndarray
-    measures: Measures
-    wall_seconds: float
-    messages: dict[str, int] = field(default_factory=dict)
-
-    @property
-    def t(self) -> np.ndarray:
-        """Simulated time of every recorded iteration, seconds."""
-        return self.recorded * self.model.dt
-
-    def times(self) -> dict[str, int | None]:
-        """Each measure's time to the model's tolerance, in iterations (None: not reached)."""
-        return self.measures.times(self.model.tolerance)
 
 
 class Recorder:

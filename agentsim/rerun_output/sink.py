@@ -38,8 +38,8 @@ from agentsim.rerun_output.text import log_events, log_scenario
 from agentsim.sinks import Sink
 
 if TYPE_CHECKING:
-    from agentsim.engines.base import Result
     from agentsim.model import Model
+    from agentsim.result import Result
     from agentsim.scenario import Scenario
 
 __all__ = ["FLUSH_SECONDS", "RerunSink"]

@@ -20,7 +20,7 @@ from agentsim.metrics import time_to_tolerance
 from agentsim.rerun_output.common import columns, static, time_index
 
 if TYPE_CHECKING:
-    from agentsim.engines.base import Result
+    from agentsim.result import Result
     from agentsim.scenario import Scenario
 
 __all__ = ["agreement_events", "log_events", "log_scenario"]

@@ -1,0 +1,287 @@
+"""The package's layers: what the simulation core may import, and where errors live.
+
+The contract (issue 10): the core, which simulates, imports nothing from
+configuration parsing, batch runs, I/O or the command line, directly or through
+another module.  It is checked here by parsing every module's imports with
+:mod:`ast`, rather than with import-linter: no dependency, nothing to install
+for CI, and the known exceptions sit next to the contract as a list of
+``(module, imported)`` pairs with the reason for each.  Every import counts:
+at module level, inside functions and under ``if TYPE_CHECKING:``, since an
+annotation that names a configuration class is a dependency on it all the same.
+"""
+
+from __future__ import annotations
+
+import ast
+import importlib
+import inspect
+from collections import deque
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+import agentsim
+
+PACKAGE = Path(agentsim.__file__).resolve().parent
+
+CORE = (
+    "agentsim.network",
+    "agentsim.topology",
+    "agentsim.weights",
+    "agentsim.model",
+    "agentsim.scheduler",
+    "agentsim.channels",
+    "agentsim.agents",
+    "agentsim.engines",
+    "agentsim.algorithms",
+    "agentsim.metrics",
+    "agentsim.result",
+    "agentsim.sinks",
+)
+"""The simulation core; a name stands for the module or the package and all it holds."""
+
+FORBIDDEN = {
+    "configuration parsing": (
+        "agentsim.scenario",
+        "agentsim.validate",
+        "agentsim.overrides",
+        "agentsim.vary",
+        # the declarative scenario schema: keys, key types, rules, the README's key table
+        "agentsim.schema",
+        "agentsim.keytypes",
+        "agentsim.scenario_keys",
+        "agentsim.scenario_rules",
+        "agentsim.keytable",
+        "agentsim.graphs",  # the graph kinds' parameters as schema keys
+    ),
+    "batch runs": (
+        "agentsim.sweep",
+        "agentsim.executors",
+        "agentsim.compare",
+        "agentsim.expect",
+        "agentsim.reproduce",  # runs the paper's claims as sweeps
+    ),
+    "I/O": (
+        "agentsim.output",
+        "agentsim.transaction",
+        "agentsim.sweep_output",
+        "agentsim.rerun_output",
+    ),
+    "the command line": ("agentsim.cli", "agentsim.cli_batch", "agentsim.progress"),
+}
+"""What the core must not import, by layer."""
+
+SUPPORT = (
+    "agentsim",  # the package: its public API, imports everything
+    "agentsim.errors",
+    "agentsim.listing",
+    "agentsim.budget",
+    "agentsim.theory",
+    "agentsim.bounds",
+    "agentsim.verdict",
+)
+"""Neither core nor forbidden: helpers the core may import, if they keep to the contract."""
+
+ALLOWED = {
+    ("agentsim.model", "agentsim.scenario"): "build_model(scenario) reads a parsed Scenario",
+    ("agentsim.model", "agentsim.budget"): "build_model checks the Scenario's memory estimate",
+}
+"""Known violations, each a direct import ``(module, imported)`` with its reason.
+
+They are ignored, and only they: any other path from the core to a forbidden
+module fails.  When one is fixed, its entry must go (see
+``test_every_allowed_violation_still_exists``).
+"""
+
+
+def _module_name(path: Path) -> str:
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+MODULES = {_module_name(p): p for p in sorted(PACKAGE.rglob("*.py"))}
+
+
+def _within(module: str, names: tuple[str, ...]) -> bool:
+    return any(module == n or module.startswith(n + ".") for n in names)
+
+
+def _resolve(module: str, node: ast.ImportFrom) -> str:
+    if not node.level:
+        return node.module or ""
+    is_package = MODULES[module].name == "__init__.py"
+    base = module.split(".")
+    base = base[: len(base) - node.level + (1 if is_package else 0)]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
+def _is_type_checking(node: ast.stmt) -> bool:
+    test = node.test if isinstance(node, ast.If) else None
+    return isinstance(test, ast.Name | ast.Attribute) and ast.unparse(test).endswith(
+        "TYPE_CHECKING"
+    )
+
+
+def _executed(body: list[ast.stmt]) -> Iterator[ast.stmt]:
+    """The statements of ``body`` run on import: not in functions, not under TYPE_CHECKING."""
+    for node in body:
+        yield node
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef) or _is_type_checking(node):
+            continue
+        for field in ("body", "orelse", "finalbody"):
+            yield from _executed(getattr(node, field, []))
+        for handler in getattr(node, "handlers", []):
+            yield from _executed(handler.body)
+
+
+def imports_of(module: str, on_import_only: bool = False) -> set[str]:
+    """The agentsim modules ``module`` imports anywhere in its source, as grimp counts them.
+
+    ``from a.b import c`` is an import of ``a.b.c`` when that is a module, else of ``a.b``.
+    With ``on_import_only``, only the imports that run when ``module`` is imported.
+    """
+    tree = ast.parse(MODULES[module].read_text(), filename=str(MODULES[module]))
+    found: set[str] = set()
+    for node in _executed(tree.body) if on_import_only else ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = _resolve(module, node)
+            for alias in node.names:
+                child = f"{base}.{alias.name}"
+                found.add(child if child in MODULES else base)
+    return {name for name in found if name in MODULES and name != module}
+
+
+GRAPH = {module: imports_of(module) for module in MODULES}
+ON_IMPORT = {module: imports_of(module, on_import_only=True) for module in MODULES}
+
+
+def forbidden_chains(graph: dict[str, set[str]], allowed=ALLOWED) -> list[list[str]]:
+    """Every core module's shortest import chain to each forbidden module it reaches."""
+    forbidden = tuple(n for names in FORBIDDEN.values() for n in names)
+    chains = []
+    for start in sorted(m for m in graph if _within(m, CORE)):
+        came_from = {start: None}
+        queue = deque([start])
+        while queue:
+            here = queue.popleft()
+            for there in sorted(graph[here]):
+                if there in came_from or (here, there) in allowed:
+                    continue
+                came_from[there] = here
+                if _within(there, forbidden):
+                    chain = [there]
+                    while came_from[chain[-1]] is not None:
+                        chain.append(came_from[chain[-1]])
+                    chains.append(chain[::-1])
+                else:
+                    queue.append(there)
+    return chains
+
+
+def test_the_core_imports_no_configuration_batch_io_or_cli():
+    chains = forbidden_chains(GRAPH)
+    shown = "\n".join(" -> ".join(chain) for chain in chains)
+    assert not chains, f"the core reaches modules it must not import:\n{shown}"
+
+
+def test_the_check_finds_a_new_violation_however_indirect():
+    graph = {module: set(imports) for module, imports in GRAPH.items()}
+    graph["agentsim.metrics"].add("agentsim.listing")
+    graph["agentsim.listing"] = {"agentsim.cli"}
+    assert ["agentsim.metrics", "agentsim.listing", "agentsim.cli"] in forbidden_chains(graph)
+    assert forbidden_chains(GRAPH, allowed={})  # without the allowlist, model.py is caught
+
+
+def test_imports_are_read_wherever_they_are():
+    assert "agentsim.engines.base" in GRAPH["agentsim.engines.des"]
+    assert "agentsim.engines.des" in GRAPH["agentsim.engines"]  # from agentsim.engines import des
+    assert "agentsim.rerun_output" in GRAPH["agentsim.cli"]  # inside a function
+    assert "agentsim.scenario" in GRAPH["agentsim.rerun_output.text"]  # under TYPE_CHECKING
+    assert "agentsim.engines.base" in ON_IMPORT["agentsim.engines.des"]
+    assert "agentsim.rerun_output" not in ON_IMPORT["agentsim.cli"]
+    assert "agentsim.scenario" not in ON_IMPORT["agentsim.rerun_output.text"]
+
+
+def test_every_allowed_violation_still_exists():
+    stale = [pair for pair in ALLOWED if pair[1] not in GRAPH.get(pair[0], set())]
+    assert not stale, f"fixed, so remove from ALLOWED in tests/test_layers.py: {stale}"
+
+
+def test_every_module_has_a_layer():
+    layers = CORE + tuple(n for names in FORBIDDEN.values() for n in names)
+    unplaced = [m for m in MODULES if not _within(m, layers) and m not in SUPPORT]
+    assert not unplaced, f"add to CORE, FORBIDDEN or SUPPORT in tests/test_layers.py: {unplaced}"
+
+
+def _cyclic(graph: dict[str, set[str]], modules: set[str]) -> list[str]:
+    """The modules of ``modules`` that reach themselves through imports among ``modules``."""
+
+    def reaches(start: str, goal: str) -> bool:
+        seen, todo = set(), [start]
+        while todo:
+            for there in graph[todo.pop()] & modules:
+                if there == goal:
+                    return True
+                if there not in seen:
+                    seen.add(there)
+                    todo.append(there)
+        return False
+
+    return sorted(m for m in modules if reaches(m, m))
+
+
+def test_the_core_has_no_import_cycle():
+    core = {m for m in ON_IMPORT if _within(m, CORE)}
+    assert not _cyclic(ON_IMPORT, core), "import cycles in the core"
+    fake = {m: set(imports) for m, imports in ON_IMPORT.items()}
+    fake["agentsim.metrics"].add("agentsim.sinks")
+    assert _cyclic(fake, core) == ["agentsim.metrics", "agentsim.result", "agentsim.sinks"]
+
+
+def test_result_is_shared_by_engines_and_sinks_which_import_neither_back():
+    """engines.base and sinks imported each other (sinks under TYPE_CHECKING); now both
+    import :mod:`agentsim.result`, and neither it nor sinks import an engine, not even
+    under ``TYPE_CHECKING``."""
+    from agentsim import engines, result
+    from agentsim.engines import base
+
+    engines_or_sinks = ("agentsim.engines", "agentsim.sinks")
+    assert not [m for m in GRAPH["agentsim.result"] if _within(m, engines_or_sinks)]
+    assert not [m for m in GRAPH["agentsim.sinks"] if _within(m, ("agentsim.engines",))]
+    assert "agentsim.result" in GRAPH["agentsim.sinks"]
+    assert "agentsim.result" in GRAPH["agentsim.engines.base"]
+    assert agentsim.Result is engines.Result is base.Result is result.Result
+
+
+def _exception_classes() -> list[tuple[str, type]]:
+    found = []
+    for module in MODULES:
+        namespace = importlib.import_module(module)
+        for _, value in inspect.getmembers(namespace, inspect.isclass):
+            if issubclass(value, BaseException) and value.__module__ == module:
+                found.append((module, value))
+    return found
+
+
+def test_every_exception_and_warning_class_lives_in_errors():
+    elsewhere = [f"{m}.{c.__name__}" for m, c in _exception_classes() if m != "agentsim.errors"]
+    assert not elsewhere, f"define these in agentsim/errors.py: {elsewhere}"
+    found = {c.__name__ for _, c in _exception_classes()}
+    assert {"AssumptionWarning", "SweepError", "UsageError", "Terminated"} <= found
+
+
+@pytest.mark.parametrize(
+    ("module", "name"),
+    [
+        ("agentsim.sweep", "SweepError"),
+        ("agentsim.cli_batch", "UsageError"),
+        ("agentsim.cli", "Terminated"),
+    ],
+)
+def test_moved_classes_keep_their_old_names(module, name):
+    from agentsim import errors
+
+    assert getattr(importlib.import_module(module), name) is getattr(errors, name)

@@ -1,0 +1,123 @@
+"""``agentsim.simulate``, the Python API: the collector paused for a run, one-line errors."""
+
+from __future__ import annotations
+
+import gc
+import pickle
+
+import pytest
+
+import agentsim
+from agentsim.errors import AgentsimError, AssumptionError, UnknownChoiceError
+from agentsim.sinks import Sink
+
+TINY = {"name": "tiny", "time": {"iterations": 12}, "clusters": {"count": 2, "size": 3}}
+
+
+@pytest.fixture
+def model():
+    return agentsim.build_model(agentsim.parse_scenario(TINY))
+
+
+@pytest.fixture
+def restore_gc():
+    """Whatever a test does to the collector, the next test finds it as it was."""
+    enabled = gc.isenabled()
+    yield
+    gc.unfreeze()
+    (gc.enable if enabled else gc.disable)()
+
+
+class Watch(Sink):
+    """Notes whether the collector was enabled at each iteration; fails at ``fail_at``."""
+
+    def __init__(self, fail_at: int | None = None):
+        self.enabled: list[bool] = []
+        self.fail_at = fail_at
+
+    def iteration(self, k, x, measures) -> None:
+        self.enabled.append(gc.isenabled())
+        if k == self.fail_at:
+            raise RuntimeError(f"sink failed at iteration {k}")
+
+
+@pytest.mark.parametrize("engine", ["des", "matrix"])
+@pytest.mark.parametrize("was_enabled", [True, False])
+def test_the_collector_is_paused_for_the_run_and_restored(model, engine, was_enabled, restore_gc):
+    (gc.enable if was_enabled else gc.disable)()
+    watch = Watch()
+    agentsim.simulate(model, engine, watch)
+    assert watch.enabled == [False] * 13
+    assert gc.isenabled() is was_enabled
+
+
+@pytest.mark.parametrize("was_enabled", [True, False])
+def test_the_collector_is_restored_after_a_run_that_raises(model, was_enabled, restore_gc):
+    (gc.enable if was_enabled else gc.disable)()
+    watch = Watch(fail_at=5)
+    with pytest.raises(RuntimeError, match="sink failed at iteration 5"):
+        agentsim.simulate(model, "des", watch)
+    assert watch.enabled == [False] * 6
+    assert gc.isenabled() is was_enabled
+
+
+def test_what_the_caller_froze_stays_frozen(model, restore_gc):
+    gc.freeze()
+    frozen = gc.get_freeze_count()
+    assert frozen > 0
+    agentsim.simulate(model, "des")
+    assert gc.get_freeze_count() == frozen
+    with pytest.raises(RuntimeError):
+        agentsim.simulate(model, "des", Watch(fail_at=0))
+    assert gc.get_freeze_count() == frozen
+
+
+def test_an_unknown_engine_is_one_line_naming_the_valid_ones(model):
+    with pytest.raises(UnknownChoiceError) as err:
+        agentsim.simulate(model, "dse")
+    assert str(err.value) == 'unknown engine "dse" (did you mean "des"?); valid: "des", "matrix"'
+    assert isinstance(err.value, AgentsimError) and isinstance(err.value, ValueError)
+    assert (err.value.kind, err.value.value, err.value.allowed) == (
+        "engine",
+        "dse",
+        ("des", "matrix"),
+    )
+
+
+def test_an_unknown_choice_without_a_near_name_lists_the_valid_ones():
+    err = UnknownChoiceError("algorithm", "gossip", ["two_time_scale", "flat"])
+    assert str(err) == 'unknown algorithm "gossip"; valid: "two_time_scale", "flat"'
+
+
+def test_an_assumption_error_keeps_every_violation():
+    paths = {**TINY, "clusters": {"count": 3, "size": 5, "graph": "path", "weights": "paper"}}
+    scenario = agentsim.parse_scenario({**paths, "name": "paths"}, source="paths.toml")
+    with pytest.raises(AssumptionError) as err:
+        agentsim.build_model(scenario)
+    exc = err.value
+    assert exc.source == "paths.toml"
+    assert len(exc.violations) == 6  # asymmetry and column sums, in each of the 3 clusters
+    clusters = [v.split(" (weights")[0] for v in exc.violations]
+    assert clusters == [f"Assumption 1: cluster {a}" for a in (0, 0, 1, 1, 2, 2)]
+    assert all(v.startswith("Assumption 1: cluster ") for v in exc.violations)
+    message = str(exc)
+    assert "\n" not in message
+    assert message.startswith(f"paths.toml: {exc.violations[0]} (and 5 more)")
+    assert message.endswith("set allow_assumption_violations = true to simulate anyway")
+
+
+def test_an_assumption_error_needs_a_violation():
+    with pytest.raises(TypeError, match="non-empty sequence"):
+        AssumptionError([])
+    with pytest.raises(TypeError, match="non-empty sequence"):
+        AssumptionError("Assumption 1: one string, not a list")
+
+
+def test_the_new_errors_survive_pickling_with_their_attributes():
+    """Runs in other processes (``--jobs``, Dask) send their errors back pickled."""
+    err = pickle.loads(pickle.dumps(AssumptionError(["Assumption 3: a", "Assumption 1: b"], "x")))
+    assert (err.violations, err.source) == (("Assumption 3: a", "Assumption 1: b"), "x")
+    assert str(err).startswith("x: Assumption 3: a (and 1 more); ")
+    err = pickle.loads(pickle.dumps(UnknownChoiceError("engine", "gpu", ["des", "matrix"])))
+    assert (err.kind, err.value, err.allowed) == ("engine", "gpu", ("des", "matrix"))
+    assert str(err) == 'unknown engine "gpu"; valid: "des", "matrix"'
