@@ -1,8 +1,9 @@
 """``--set KEY=VALUE`` overrides of a scenario's keys, applied before validation.
 
 Schema-agnostic: the caller (:mod:`agentsim.scenario`) passes the tables and
-keys that exist, and which keys exclude which.  Unknown keys are errors with a
-did-you-mean, like unknown keys in a file.
+keys that exist, and which keys exclude which, all derived from the schema
+(:data:`agentsim.scenario_keys.SECTIONS`, :data:`~agentsim.scenario_keys.EXCLUDES`).
+Unknown keys are errors with a did-you-mean, like unknown keys in a file.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import Any
 from agentsim.errors import MISSING, ScenarioError, did_you_mean
 from agentsim.validate import alternatives, unknown_key
 
-__all__ = ["Excludes", "apply", "graph_excludes", "parse_value", "split_override"]
+__all__ = ["Excludes", "apply", "parse_value", "split_override"]
 
 #: What an override of a dotted ``SECTION.KEY`` drops from the file's own table:
 #: given the key's new value, the other keys of its section that no longer apply.
@@ -96,22 +97,6 @@ def split_override(
     value = parse_value(raw, source, key)
     _check_key(key, value, source, sections, top_keys)
     return key, value
-
-
-def graph_excludes(kinds: Mapping[str, Sequence[str]]) -> Callable[[Any], tuple[str, ...]]:
-    """For a ``graph`` key: the parameters of every graph kind but the new value's.
-
-    >>> graph_excludes({"ring": ("neighbors",), "edges": ("edges",)})("ring")
-    ('edges',)
-    """
-    every = tuple(dict.fromkeys(p for params in kinds.values() for p in params))
-
-    def excluded(graph: Any) -> tuple[str, ...]:
-        if not isinstance(graph, str) or graph not in kinds:
-            return ()
-        return tuple(p for p in every if p not in kinds[graph])
-
-    return excluded
 
 
 def apply(

@@ -18,7 +18,9 @@ import numpy as np
 from agentsim.errors import NetworkError, toml_value
 
 __all__ = [
+    "DEFAULTS",
     "MAX_TRIES",
+    "STATIC_LEADER_GRAPHS",
     "LeaderSchedule",
     "complete_graph",
     "edges_graph",
@@ -33,11 +35,17 @@ __all__ = [
     "static_graph",
 ]
 
+#: The deterministic leader graphs, built by name (``switching`` cycles through them).
 STATIC_LEADER_GRAPHS = ("path", "ring", "complete", "star")
 
 #: The most draws a random graph may take to come out connected: a scenario's
 #: ``max_tries`` above this is an error, so that every run ends.
 MAX_TRIES = 10_000
+
+#: The default of each graph parameter, the one place it is written: the builders
+#: below take them, and the scenario schema's graph registry (:mod:`agentsim.graphs`)
+#: declares its keys' defaults from them.  A follower graph's ``p`` has none.
+DEFAULTS = {"neighbors": 2, "radius": 0.3, "p": 0.5, "period": 1, "max_tries": 100}
 
 
 def max_ring_neighbors(n: int) -> int:
@@ -51,7 +59,7 @@ def max_ring_neighbors(n: int) -> int:
     return max(2, (n - 1) // 2 * 2)
 
 
-def ring_graph(n: int, neighbors: int = 2) -> nx.Graph:
+def ring_graph(n: int, neighbors: int = DEFAULTS["neighbors"]) -> nx.Graph:
     """Ring in which every node is linked to its ``neighbors`` nearest nodes.
 
     ``neighbors / 2`` on each side (the paper's Section IV-A uses 2).  ``neighbors``
@@ -115,7 +123,7 @@ def edges_graph(n: int, edges: Iterable[Sequence[int]]) -> nx.Graph:
 
 
 def geometric_graph(
-    n: int, radius: float, rng: np.random.Generator, max_tries: int = 100
+    n: int, radius: float, rng: np.random.Generator, max_tries: int = DEFAULTS["max_tries"]
 ) -> nx.Graph:
     """Connected random geometric graph in the unit square (Section IV-B).
 
@@ -145,7 +153,9 @@ def geometric_graph(
     )
 
 
-def erdos_renyi_graph(n: int, p: float, rng: np.random.Generator, max_tries: int = 100) -> nx.Graph:
+def erdos_renyi_graph(
+    n: int, p: float, rng: np.random.Generator, max_tries: int = DEFAULTS["max_tries"]
+) -> nx.Graph:
     """Connected G(n, p) graph: each pair linked with probability ``p``, redrawn until connected.
 
     Raises
@@ -171,7 +181,7 @@ def static_graph(kind: str, n: int) -> nx.Graph:
     """One of the deterministic graphs by name: ``path``, ``ring``, ``complete``, ``star``."""
     builders = {
         "path": path_graph,
-        "ring": lambda m: ring_graph(m, 2),
+        "ring": ring_graph,
         "complete": complete_graph,
         "star": star_graph,
     }
@@ -186,11 +196,11 @@ def follower_graph(
     n: int,
     rng: np.random.Generator,
     *,
-    neighbors: int = 2,
-    radius: float = 0.3,
-    p: float = 0.5,
+    neighbors: int = DEFAULTS["neighbors"],
+    radius: float = DEFAULTS["radius"],
+    p: float | None = None,
     edges: Sequence[Sequence[int]] = (),
-    max_tries: int = 100,
+    max_tries: int = DEFAULTS["max_tries"],
 ) -> nx.Graph:
     """Build one cluster's follower graph ``G_a`` on local indices ``0..n-1``.
 
@@ -207,6 +217,8 @@ def follower_graph(
     if kind == "geometric":
         return geometric_graph(n, radius, rng, max_tries)
     if kind == "erdos_renyi":
+        if p is None:
+            raise NetworkError("an erdos_renyi follower graph needs p", ("p",))
         return erdos_renyi_graph(n, p, rng, max_tries)
     if kind == "edges":
         return edges_graph(n, edges)
@@ -256,9 +268,9 @@ def leader_schedule(
     *,
     edges: Sequence[Sequence[int]] | None = None,
     graphs: Sequence[str] = (),
-    period: int = 1,
-    p: float = 0.5,
-    max_tries: int = 100,
+    period: int = DEFAULTS["period"],
+    p: float = DEFAULTS["p"],
+    max_tries: int = DEFAULTS["max_tries"],
 ) -> LeaderSchedule:
     """Build the leader graph sequence of a run.
 

@@ -227,7 +227,12 @@ def test_defaults():
 def test_to_dict_defaults_are_filled_in_and_only_applicable_params():
     d = parse_scenario(BASE).to_dict()
     assert d["time"] == {"dt": 1.0, "iterations": 200, "record_every": 1}
-    assert d["algorithm"] == {"gamma": 0.5, "beta": 0.1, "self_term": "delayed"}
+    assert d["algorithm"] == {
+        "name": "two_time_scale",
+        "gamma": 0.5,
+        "beta": 0.1,
+        "self_term": "delayed",
+    }
     assert d["initial"] == {"dim": 1, "low": -4.0, "high": 4.0}
     assert d["clusters"] == {
         "count": 3,
@@ -1030,8 +1035,14 @@ def test_initial_values_and_low_high_override_each_other():
 def test_excludes_is_one_mechanism_for_every_exclusive_key():
     assert set(scenario_module.EXCLUDES) == {
         *("clusters.graph", "leaders.graph", "clusters.size", "clusters.sizes"),
-        *("initial.values", "initial.low", "initial.high"),
+        *("initial.values", "initial.low", "initial.high", "algorithm.name"),
     }
+    assert set(scenario_module.EXCLUDES["algorithm.name"]("flat")) == {
+        "gamma",
+        "beta",
+        "self_term",
+    }
+    assert set(scenario_module.EXCLUDES["algorithm.name"]("two_time_scale")) == {"alpha"}
     assert set(scenario_module.EXCLUDES["clusters.graph"]("ring")) == {
         "radius",
         "p",

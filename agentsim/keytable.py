@@ -1,0 +1,129 @@
+"""The README's key table, generated from the scenario schema.
+
+README.md holds the table between two marker comments, :data:`START` and
+:data:`END`; ``tests/test_schema.py`` fails when it differs from
+:func:`key_table`.  Regenerate it with::
+
+    python -m agentsim.keytable --write          # rewrites README.md in place
+    python -m agentsim.keytable --check          # exit status 1 when it is stale
+    python -m agentsim.keytable                  # prints the table
+
+>>> print(key_table().splitlines()[0])
+| key | value | default | unit | meaning |
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+
+from agentsim.errors import toml_value
+from agentsim.schema import ABSENT, REQUIRED, Key, Table
+
+__all__ = ["END", "START", "key_table", "main", "readme_block", "replace_block"]
+
+START = "<!-- keys:start -->"
+END = "<!-- keys:end -->"
+COMMAND = "python -m agentsim.keytable --write"
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+
+def _cell(text: str) -> str:
+    return text.replace("|", "\\|")
+
+
+def _default(key: Key) -> str:
+    if key.default is REQUIRED:
+        return "required"
+    if isinstance(key.type, Table):
+        return ""
+    if key.default is ABSENT or key.default is None:
+        return "—"
+    return f"`{toml_value(key.default)}`"
+
+
+def _meaning(key: Key) -> str:
+    if key.when is None:
+        return key.doc
+    sibling, values = key.when
+    first, *more = (toml_value(v) for v in values)
+    only = " or ".join([f"`{sibling} = {first}`", *(f"`{v}`" for v in more)])
+    return f"{key.doc} (only with {only})".strip()
+
+
+def _row(name: str, key: Key, value: str) -> str:
+    cells = (f"`{name}`", value, _default(key), key.unit, _meaning(key))
+    return "| " + " | ".join(_cell(c) for c in cells) + " |"
+
+
+def _rows(table: Table) -> Iterator[str]:
+    for key in table.keys:
+        if not isinstance(key.type, Table):
+            yield _row(key.name, key, key.type.describe())
+    for key in table.keys:
+        if isinstance(key.type, Table):
+            yield _row(f"[{key.name}]", key, "table")
+            for sub in key.type.keys:
+                yield _row(f"{key.name}.{sub.name}", sub, sub.type.describe())
+
+
+def key_table(schema: Table | None = None) -> str:
+    """The Markdown table of every key of ``schema`` (default: the scenario's).
+
+    Top-level keys first, then each section's row and its keys, in declaration order.
+    """
+    if schema is None:
+        from agentsim.scenario_keys import SCENARIO
+
+        schema = SCENARIO
+    head = ["| key | value | default | unit | meaning |", "|---|---|---|---|---|"]
+    return "\n".join([*head, *_rows(schema)])
+
+
+def readme_block() -> str:
+    """The README text from :data:`START` to :data:`END`, both included."""
+    note = f"<!-- generated from agentsim/scenario_keys.py by `{COMMAND}`; do not edit -->"
+    return f"{START}\n{note}\n\n{key_table()}\n\n{END}"
+
+
+def replace_block(text: str) -> str:
+    """``text`` (a README) with its key table block regenerated.
+
+    Raises
+    ------
+    ValueError
+        When ``text`` lacks the marker comments, or holds them out of order.
+    """
+    start, end = text.find(START), text.find(END)
+    if start < 0 or end < start:
+        raise ValueError(f"README has no {START} ... {END} block")
+    return text[:start] + readme_block() + text[end + len(END) :]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Print the table, or ``--write`` it into README.md, or ``--check`` it is current."""
+    parser = argparse.ArgumentParser(prog="python -m agentsim.keytable", description=__doc__)
+    what = parser.add_mutually_exclusive_group()
+    what.add_argument("--write", action="store_true", help="regenerate the README's table")
+    what.add_argument("--check", action="store_true", help="exit 1 if the README's is stale")
+    parser.add_argument("--readme", type=Path, default=README, help="the README (%(default)s)")
+    args = parser.parse_args(argv)
+    if not (args.write or args.check):
+        print(key_table())
+        return 0
+    text = args.readme.read_text(encoding="utf-8")
+    fresh = replace_block(text)
+    if args.check:
+        if fresh != text:
+            print(f"README key table is stale: run {COMMAND}", file=sys.stderr)
+            return 1
+        return 0
+    if fresh != text:
+        args.readme.write_text(fresh, encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,258 @@
+"""The scenario schema: every table of a scenario file and every key, declared once.
+
+:data:`SCENARIO` is the whole file as one :class:`~agentsim.schema.Table`:
+the top-level keys, then one sub-table per section.  Parsing, unknown keys
+with a did-you-mean, defaults, the resolved scenario of ``summary.json``
+(:meth:`~agentsim.schema.Table.render`) and the README's key table
+(:mod:`agentsim.keytable`) all derive from it, as do the key lists
+``--set`` checks (:data:`SECTIONS`, :data:`TOP_KEYS`) and :data:`INTEGER_KEYS`.
+Graph parameters come from the registry :mod:`agentsim.graphs`.
+
+>>> from agentsim.validate import Context
+>>> data = {"name": "demo", "clusters": {"count": 2, "size": 3, "latency": [0, 5]}}
+>>> parsed = SCENARIO.parse(Context("demo.toml", frozenset()), "", data)
+>>> parsed["clusters"]["sizes"], parsed["clusters"]["latency"], parsed["time"]["dt"]
+((3, 3), (0.0, 5.0), 1.0)
+>>> SECTIONS["time"]
+('dt', 'iterations', 'record_every')
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from agentsim import graphs, scenario_rules
+from agentsim.algorithms import PARAMETERS, SELF_TERMS
+from agentsim.keytypes import Bool, Choice, Integer, Number, Raw, Text
+from agentsim.metrics import MEASURES
+from agentsim.schema import ABSENT, REQUIRED, Key, ListOf, PerCluster, Table
+from agentsim.verdict import OSCILLATIONS, STATES
+from agentsim.weights import RULES
+
+__all__ = [
+    "ALGORITHM_NAMES",
+    "CLUSTER_GRAPHS",
+    "EXCLUDES",
+    "INTEGER_KEYS",
+    "LEADER_GRAPHS",
+    "MAX_CLUSTERS",
+    "SCENARIO",
+    "SECTIONS",
+    "TOP_KEYS",
+]
+
+#: The most clusters a scenario may have (its sizes are held one per cluster
+#: before any memory estimate can refuse a run too large).
+MAX_CLUSTERS = 1_000_000
+#: Algorithm names and the ``[algorithm]`` parameters that apply to each.
+ALGORITHM_NAMES = PARAMETERS
+#: Follower graph kinds and the parameters that apply to each.
+CLUSTER_GRAPHS = graphs.param_names(graphs.FOLLOWER_GRAPHS)
+#: Leader graph kinds and the parameters that apply to each.
+LEADER_GRAPHS = graphs.param_names(graphs.LEADER_GRAPHS)
+
+_STEP = Number(lo=0, hi=1, lo_open=True)
+_SECONDS = Number(lo=0, unit="seconds")
+
+
+def _for_algorithm(name: str) -> tuple[str, tuple[str, ...]]:
+    return ("name", tuple(n for n, params in PARAMETERS.items() if name in params))
+
+
+TIME = Table(
+    (
+        Key("dt", Number(lo=0, lo_open=True, unit="seconds per iteration"), 1.0, "time step"),
+        Key("iterations", Integer(lo=1), 200, "number of updates"),
+        Key(
+            "record_every",
+            Integer(lo=1, unit="iterations"),
+            1,
+            "keep every this many states in the trajectory (measures use every one)",
+        ),
+    )
+)
+
+ALGORITHM = Table(
+    (
+        Key("name", Choice(tuple(PARAMETERS)), "two_time_scale", "which algorithm runs"),
+        Key("gamma", _STEP, 0.5, "followers' step", _for_algorithm("gamma")),
+        Key("beta", _STEP, 0.1, "leaders' step", _for_algorithm("beta")),
+        Key(
+            "self_term",
+            Choice(SELF_TERMS),
+            "delayed",
+            'own value as old as the neighbours\' ("delayed", Eq. (3)) or the current one',
+            _for_algorithm("self_term"),
+        ),
+        Key("alpha", _STEP, 1.0, "step of flat consensus", _for_algorithm("alpha")),
+    )
+)
+
+INITIAL = Table(
+    (
+        Key("low", Number(), -4.0, "initial states are uniform in [low, high)^dim"),
+        Key("high", Number(), 4.0, "upper end of the uniform range"),
+        Key("dim", Integer(lo=1), 1, "dimension of each state"),
+        Key(
+            "values",
+            Raw("one number or one list of numbers per agent"),
+            None,
+            "explicit initial states, in agent order (instead of low and high)",
+        ),
+    ),
+    rules=(scenario_rules.initial_range,),
+)
+
+_AT_LEAST_1 = Integer(lo=1)
+CLUSTERS = Table(
+    (
+        Key(
+            "count",
+            Integer(lo=1, hi=MAX_CLUSTERS),
+            ABSENT,
+            "number of clusters r (with size; with sizes, their number)",
+        ),
+        Key(
+            "size",
+            _AT_LEAST_1,
+            ABSENT,
+            "agents per cluster, leader included (with count)",
+            output=False,
+        ),
+        Key("sizes", ListOf(_AT_LEAST_1), ABSENT, "agents of each cluster (instead of size)"),
+        Key("graph", Choice(tuple(CLUSTER_GRAPHS)), "ring", "follower graph of each cluster"),
+        *graphs.param_keys(graphs.FOLLOWER_GRAPHS),
+        Key("weights", Choice(RULES), "metropolis", "weight rule of the follower graphs"),
+        Key("latency", PerCluster(_SECONDS), 0.0, "follower channel latency tau_a"),
+    ),
+    rules=(scenario_rules.ring_neighbors, scenario_rules.cluster_edges),
+    resolve=scenario_rules.cluster_sizes,
+)
+
+LEADERS = Table(
+    (
+        Key("graph", Choice(tuple(LEADER_GRAPHS)), "complete", "leader graph G_C(k)"),
+        *graphs.param_keys(graphs.LEADER_GRAPHS),
+        Key("weights", Choice(RULES), "metropolis", "weight rule of the leader graph"),
+        Key("latency", _SECONDS, 0.0, "leader channel latency tau"),
+    )
+)
+
+METRICS = Table((Key("tolerance", Number(lo=0, lo_open=True), 1e-3, "agreement threshold eps"),))
+
+SWEEP = Table(
+    (
+        Key(
+            "vary",
+            ListOf(Text(label='"KEY=SPEC"')),
+            REQUIRED,
+            "the keys to vary, as for `--vary`",
+            check=scenario_rules.vary_entry,
+            example='["leaders.latency=0:20:2"]',
+        ),
+        Key("replicates", Integer(lo=1), 1, "seeds per point"),
+        Key("measure", Choice(MEASURES), "intra", "whose fit the `[expect]` slope keys check"),
+    )
+)
+
+_NEVER_BELOW_0 = Number(lo=0)
+EXPECT = Table(
+    (
+        Key("consensus", Bool(), ABSENT, "the run reaches consensus"),
+        Key("verdict", Choice(STATES), ABSENT, "the run's verdict"),
+        Key("oscillates", Bool(), ABSENT, "the run oscillates"),
+        Key("oscillation", Choice(OSCILLATIONS), ABSENT, "how the run oscillates"),
+        *(
+            key
+            for m in MEASURES
+            for key in (
+                Key(f"{m}_time_min", _SECONDS, ABSENT, f"{m} time to tolerance, at least"),
+                Key(f"{m}_time_max", _SECONDS, ABSENT, f"{m} time to tolerance, at most"),
+                Key(f"{m}_final_max", _NEVER_BELOW_0, ABSENT, f"final {m} disagreement, at most"),
+            )
+        ),
+        Key("sweep_consensus", Bool(), ABSENT, "every point of the sweep reaches consensus"),
+        Key("slope_min", Number(), ABSENT, "slope of the sweep's fit, at least"),
+        Key("slope_max", Number(), ABSENT, "slope of the sweep's fit, at most"),
+        Key("r2_min", Number(lo=0, hi=1), ABSENT, "r^2 of the sweep's fit, at least"),
+    ),
+    rules=(scenario_rules.expect_bounds,),
+)
+
+SCENARIO = Table(
+    (
+        Key("name", Text(nonempty=True), REQUIRED, "the scenario's name"),
+        Key("description", Text(), "", "one line about it"),
+        Key("seed", Integer(lo=0), 0, "seed of every random draw"),
+        Key(
+            "allow_assumption_violations",
+            Bool(),
+            False,
+            "simulate a network that violates Assumptions 1-3 (warning instead of error)",
+        ),
+        Key("time", TIME, {}, "time step and length of the run"),
+        Key("algorithm", ALGORITHM, {}, "what the run computes"),
+        Key("initial", INITIAL, {}, "initial states"),
+        Key("clusters", CLUSTERS, REQUIRED, "the clusters and their follower graphs"),
+        Key("leaders", LEADERS, {}, "the leader graph"),
+        Key("metrics", METRICS, {}, "measures of agreement"),
+        Key("sweep", SWEEP, ABSENT, "optional: the sweep `agentsim sweep` runs without `--vary`"),
+        Key("expect", EXPECT, {}, "what `agentsim test` checks (each key optional)"),
+    ),
+    rules=(
+        scenario_rules.leader_edges,
+        scenario_rules.initial_values,
+        scenario_rules.sweep_expect,
+    ),
+)
+
+#: The tables of a scenario and their keys.
+SECTIONS = {k.name: k.type.names for k in SCENARIO.keys if isinstance(k.type, Table)}
+#: The keys of the top level that are not tables.
+TOP_KEYS = tuple(k.name for k in SCENARIO.keys if not isinstance(k.type, Table))
+#: Keys that take integers only (a ``--vary`` range must give them integers).
+INTEGER_KEYS = tuple(
+    f"{s}.{k.name}" if s else k.name
+    for s, table in (("", SCENARIO), *((k.name, k.type) for k in SCENARIO.keys))
+    if isinstance(table, Table)
+    for k in table.keys
+    if isinstance(k.type, Integer)
+)
+
+
+def _drop_inapplicable(table: Table, sibling: str) -> Callable[[Any], tuple[str, ...]]:
+    """For an override of ``sibling``: the keys that do not apply to its new value."""
+    choices = table[sibling].type
+
+    def excluded(value: Any) -> tuple[str, ...]:
+        if not choices.accepts(value) or value not in getattr(choices, "options", ()):
+            return ()
+        return tuple(
+            k.name for k in table.keys if k.when and k.when[0] == sibling and value not in k.when[1]
+        )
+
+    return excluded
+
+
+def _dropping(*keys: str) -> Callable[[Any], tuple[str, ...]]:
+    return lambda _value: keys
+
+
+#: Keys that exclude others of their table: an override of one drops the others
+#: from the file's own table (see :func:`agentsim.overrides.apply`): a new
+#: ``graph`` (or algorithm ``name``) the keys that do not apply to it, ``size``
+#: drops ``sizes`` (and back), ``values`` drops ``low`` and ``high``.
+EXCLUDES = {
+    **{
+        f"{section.name}.{sibling}": _drop_inapplicable(section.type, sibling)
+        for section in SCENARIO.keys
+        if isinstance(section.type, Table)
+        for sibling in dict.fromkeys(k.when[0] for k in section.type.keys if k.when)
+    },
+    "clusters.size": _dropping("sizes"),
+    "clusters.sizes": _dropping("size", "count"),  # the sizes say how many clusters
+    "initial.values": _dropping("low", "high"),
+    "initial.low": _dropping("values"),
+    "initial.high": _dropping("values"),
+}

@@ -1,0 +1,215 @@
+"""Cross-key rules of the scenario schema: what one key cannot say alone.
+
+Each rule is run by its :class:`~agentsim.schema.Table` after the per-key
+parsing (:data:`~agentsim.schema.Rule`), or before it for the cluster sizes
+(:data:`~agentsim.schema.Resolve`): ``size`` / ``sizes`` / ``count``, the ring's
+``neighbors`` against the smallest cluster, edge indices against the cluster
+sizes, ``initial.values`` against the agents and ``low`` / ``high``, the
+``[expect]`` bounds against each other and against the ``[sweep]`` table, and
+each ``sweep.vary`` entry against the schema itself.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from agentsim import overrides
+from agentsim.errors import MISSING, ScenarioError, toml_value
+from agentsim.schema import Table
+from agentsim.topology import max_ring_neighbors
+from agentsim.validate import Context, is_seq, kind_of
+from agentsim.vary import Vary, parse_vary
+
+__all__ = [
+    "check_vary",
+    "cluster_edges",
+    "cluster_sizes",
+    "expect_bounds",
+    "initial_range",
+    "initial_values",
+    "leader_edges",
+    "ring_neighbors",
+    "sweep_expect",
+    "vary_entry",
+]
+
+#: ``[expect]`` keys that are checked on a sweep, so need a ``[sweep]`` table.
+SWEEP_EXPECT = ("sweep_consensus", "slope_min", "slope_max", "r2_min")
+
+
+def cluster_sizes(ctx: Context, table: Table, key: str, raw: Mapping) -> dict:
+    """``count`` and ``sizes`` from ``size`` and ``count``, or from ``sizes`` alone."""
+    size, sizes = raw.get("size", MISSING), raw.get("sizes", MISSING)
+    count_key = table["count"]
+    if size is not MISSING and sizes is not MISSING:
+        ctx.fail(f"{key}.sizes", sizes, f"give exactly one of {key}.size and {key}.sizes")
+    if sizes is not MISSING:
+        sizes = table["sizes"].type.parse(ctx, f"{key}.sizes", sizes)
+        count = raw.get("count", MISSING)
+        count = len(sizes) if count is MISSING else count_key.type.parse(ctx, f"{key}.count", count)
+        if count != len(sizes):
+            ctx.fail(f"{key}.sizes", list(sizes), f"must have {key}.count = {count} entries")
+        return {"count": count, "sizes": sizes}
+    if size is MISSING:
+        ctx.fail(
+            f"{key}.size",
+            MISSING,
+            f"is required: give {key}.count and {key}.size (agents per cluster, "
+            f"including the leader), or {key}.sizes (one per cluster)",
+        )
+    if "count" not in raw:
+        ctx.fail(f"{key}.count", MISSING, count_key.missing(f"{key}.count"))
+    count = count_key.type.parse(ctx, f"{key}.count", raw["count"])
+    size = table["size"].type.parse(ctx, f"{key}.size", size)
+    return {"count": count, "size": size, "sizes": (size,) * count}
+
+
+def ring_neighbors(ctx: Context, table: Table, key: str, raw: Mapping, out: dict) -> None:
+    """``neighbors`` must fit the ring of the smallest cluster."""
+    if out["graph"] != "ring":
+        return
+    sizes, neighbors = out["sizes"], out["neighbors"]
+    smallest = min(sizes)
+    most = max_ring_neighbors(smallest - 1)
+    if neighbors > most:
+        a = sizes.index(smallest)
+        ctx.fail(
+            f"{key}.neighbors",
+            neighbors,
+            f"is too many for the smallest cluster, cluster {a} with {smallest - 1} followers: "
+            f"its ring allows at most {most} (the largest even value below the followers)",
+        )
+
+
+def cluster_edges(ctx: Context, table: Table, key: str, raw: Mapping, out: dict) -> None:
+    """Follower indices of each cluster's edges in ``0..sizes[a] - 2``."""
+    if out.get("edges") is None:
+        return
+    per_cluster = not table["edges"].type.item.accepts(raw["edges"])
+    for a, edges in enumerate(out["edges"]):
+        where = f"{key}.edges[{a}]" if per_cluster else f"{key}.edges"
+        ctx.pairs(where, edges, out["sizes"][a] - 1, "follower", f" in cluster {a}")
+
+
+def leader_edges(ctx: Context, table: Table, key: str, raw: Mapping, out: dict) -> None:
+    """Cluster indices of ``leaders.edges`` in ``0..clusters.count - 1``."""
+    edges = out["leaders"].get("edges")
+    if edges is not None:
+        ctx.pairs("leaders.edges", edges, out["clusters"]["count"], "cluster")
+
+
+def initial_range(ctx: Context, table: Table, key: str, raw: Mapping, out: dict) -> None:
+    """``low < high`` with a finite range; neither with ``values``."""
+    if "values" in raw:
+        for k in ("low", "high"):
+            if k in raw:
+                ctx.fail(f"{key}.{k}", raw[k], f"cannot be given together with {key}.values")
+        return
+    low, high = out["low"], out["high"]
+    shown = raw.get("high", high)
+    if not low < high:
+        ctx.fail(f"{key}.high", shown, f"must be greater than {key}.low = {toml_value(low)}")
+    if not math.isfinite(high - low):
+        ctx.fail(
+            f"{key}.high",
+            shown,
+            f"the range {key}.high - {key}.low ({key}.low = {toml_value(low)}) "
+            "must be finite, at most 1.8e308",
+        )
+
+
+def initial_values(ctx: Context, table: Table, key: str, raw: Mapping, out: dict) -> None:
+    """``initial.values``: one number or one list per agent, rows as long as ``dim``.
+
+    Replaces the raw values by a tuple of ``dim``-tuples, and sets ``dim`` from them.
+    """
+    values, n_agents = out["initial"].get("values"), sum(out["clusters"]["sizes"])
+    if values is None:
+        return
+    if not is_seq(values) or len(values) != n_agents:
+        n = f"{len(values)} entries" if is_seq(values) else kind_of(values)
+        ctx.fail("initial.values", values, f"must have one entry per agent ({n_agents}), not {n}")
+    if not is_seq(values[0]):
+        rows = tuple((ctx.number(f"initial.values[{i}]", v),) for i, v in enumerate(values))
+    else:
+        dim = len(values[0])
+        for i, row in enumerate(values):
+            if not is_seq(row) or len(row) != dim or not dim:
+                ctx.fail(
+                    f"initial.values[{i}]",
+                    row,
+                    f"must be a non-empty list of numbers, as long as initial.values[0] ({dim})",
+                )
+        rows = tuple(
+            tuple(ctx.number(f"initial.values[{i}][{j}]", x) for j, x in enumerate(row))
+            for i, row in enumerate(values)
+        )
+    given = raw.get("initial", {})
+    dim = len(rows[0])
+    if "dim" in given and out["initial"]["dim"] != dim:
+        shown = out["initial"]["dim"]
+        ctx.fail("initial.dim", shown, f"must match initial.values, whose entries have {dim}")
+    out["initial"].update(values=rows, dim=dim)
+
+
+def expect_bounds(ctx: Context, table: Table, key: str, raw: Mapping, out: dict) -> None:
+    """Each ``<x>_min`` at most its ``<x>_max``."""
+    for low in (k for k in raw if k.endswith("_min")):
+        high = low[: -len("_min")] + "_max"
+        if high in out and out[low] > out[high]:
+            shown = f"{key}.{high} = {toml_value(out[high])}"
+            ctx.fail(f"{key}.{low}", out[low], f"must not exceed {shown}")
+
+
+def sweep_expect(ctx: Context, table: Table, key: str, raw: Mapping, out: dict) -> None:
+    """The ``[expect]`` keys checked on a sweep need a ``[sweep]`` table."""
+    if "sweep" in out:
+        return
+    for k, value in raw.get("expect", {}).items():
+        if k in SWEEP_EXPECT:
+            ctx.fail(f"expect.{k}", value, "checks a sweep: it needs a [sweep] table")
+
+
+def vary_entry(ctx: Context, key: str, value: Any, out: dict) -> None:
+    """Each ``sweep.vary`` entry is a ``--vary`` of a key of the schema."""
+    from agentsim import scenario_keys  # the schema this rule belongs to
+
+    for i, text in enumerate(value):
+        try:
+            vary = parse_vary(text, ctx.source)
+            overrides.split_override(
+                f"{vary.key}={vary.texts[0]}",
+                ctx.source,
+                scenario_keys.SECTIONS,
+                scenario_keys.TOP_KEYS,
+            )
+            check_vary(vary, ctx.source)
+        except ScenarioError as exc:
+            ctx.fail(f"{key}[{i}]", text, f"{exc.key}: {exc.problem}")
+
+
+def check_vary(vary: Vary, source: str = "--vary") -> None:
+    """Refuse a ``--vary`` range that gives floats to an integer key of the schema.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the key, the range and a float it gives (even an integral one,
+        like the ``2.0`` of ``2.0:4.0``: an integer key never gets a float).
+    """
+    from agentsim.scenario_keys import INTEGER_KEYS
+
+    floats = [v for v in vary.values if isinstance(v, float)]
+    if not vary.range or vary.key not in INTEGER_KEYS or not floats:
+        return
+    odd = [v for v in floats if not v.is_integer()]
+    gives = f"gives {toml_value(odd[0])}" if odd else f"gives floats ({toml_value(floats[0])}, ...)"
+    raise ScenarioError(
+        source,
+        vary.key,
+        MISSING,
+        f"takes integers, but the range {vary.range} {gives}; "
+        "give START, STOP and STEP as integers",
+    )
