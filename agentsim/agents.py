@@ -5,9 +5,8 @@ iteration ``k``, sends its state ``x(k)`` as one :class:`~agentsim.channels.Mess
 on each of its channels.  An agent's state exists for the others only as the
 messages delivered into their inboxes.
 
-The update rules of Algorithm 1 (Eq. (1) and (2), MODEL.md "Updates") are
-applied to all followers (:class:`FollowerRule`) and all leaders
-(:class:`LeaderRule`) at once in the update phase: each agent's new state is
+The algorithm's update (:mod:`agentsim.algorithms`) is applied to every agent
+at once in the update phase (:class:`Rule`): each agent's new state is
 computed from *its own* history and *its own* inbox slots only, but as one
 sparse product over every inbox instead of ``N`` small Python computations,
 which would cost more than all the messaging.
@@ -30,10 +29,11 @@ from collections.abc import Sequence
 import numpy as np
 import scipy.sparse as sp
 
+from agentsim.algorithms.terms import LinearUpdate, Rows, same_schedule, sparse
 from agentsim.channels import Channel, Inboxes, Message
 from agentsim.scheduler import Scheduler
 
-__all__ = ["Agent", "FollowerRule", "LeaderRule"]
+__all__ = ["Agent", "Rule"]
 
 
 class Agent:
@@ -85,103 +85,61 @@ class Agent:
                 channel.send(message)
 
 
-class FollowerRule:
-    """Eq. (1) for every follower, from its inbox:
+class Rule:
+    """The algorithm's update for every agent at once, from its inbox and its own history.
 
-    ``x_i(k+1) = (1 - gamma) [w_ii x_i(k - s) + sum_j w_ij x_j(k - d)] + gamma x_l(k - d)``,
-
-    where ``x_j`` and ``x_l`` are the freshest states delivered to ``i`` and
-    ``s`` is its cluster's self delay (iterations).
-
-    Parameters
-    ----------
-    ids : numpy.ndarray of int, shape (F,)
-        The followers' agent ids.
-    weights : sequence of dict
-        ``weights[f]`` maps each ``G_a`` neighbour ``j`` of follower ``ids[f]`` to ``w_ij``.
-    self_weights, self_delays : numpy.ndarray, shape (F,)
-        ``w_ii`` and ``s`` of each follower.
-    leaders : numpy.ndarray of int, shape (F,)
-        Each follower's leader.
-    """
-
-    def __init__(
-        self,
-        ids: np.ndarray,
-        weights: Sequence[dict[int, float]],
-        self_weights: np.ndarray,
-        self_delays: np.ndarray,
-        leaders: np.ndarray,
-        gamma: float,
-        inboxes: Inboxes,
-    ):
-        self.ids = np.asarray(ids, dtype=int)
-        gamma = float(gamma)
-        self.self_weights = (1.0 - gamma) * np.asarray(self_weights, dtype=float)[:, None]
-        self.self_delays = np.asarray(self_delays, dtype=int)
-        self.inboxes = inboxes
-        # One matrix over the inbox slots: (1 - gamma) w_ij on neighbours, gamma on the leader.
-        counts = [len(row) for row in weights]
-        f = self.ids.size
-        rows = np.concatenate([np.repeat(np.arange(f), counts), np.arange(f)])
-        senders = [*(j for row in weights for j in row), *np.asarray(leaders).tolist()]
-        slots = inboxes.slots(self.ids[rows], senders)
-        values = [*((1.0 - gamma) * w for row in weights for w in row.values()), *[gamma] * f]
-        self.mix = sp.csr_array((values, (rows, slots)), shape=(f, inboxes.sender.size))
-
-    def update(self, k: int, history: np.ndarray) -> np.ndarray:
-        """``x(k+1)`` of every follower, shape ``(F, dim)``."""
-        ring = history.shape[0]
-        own = history[(k - self.self_delays) % ring, self.ids]
-        return self.self_weights * own + self.mix @ self.inboxes.state
-
-
-class LeaderRule:
-    """Eq. (2) for every leader, from its inbox, with ``V = V(k)``:
-
-    ``x_l(k+1) = (1 - beta) x_l(k) + beta [v_aa x_l(k - s) + sum_b v_ab x_b(k - d)]``.
+    Each message term of ``update`` becomes a matrix over the inbox slots
+    (coefficient ``M[i, j]`` on the slot of the link ``j -> i``), each self term
+    a diagonal over the history ring; terms with the same schedule (and, for
+    self terms, the same delay) are summed into one product.
 
     Parameters
     ----------
-    ids : numpy.ndarray of int, shape (r,)
-        The leaders' agent ids, in cluster order.
-    leader_weights : sequence of scipy.sparse arrays, each (r, r)
-        The distinct ``V`` matrices.
-    graph_at : numpy.ndarray of int, shape (iterations,)
-        Which ``V`` iteration ``k`` uses.
-    self_delay : int
-        ``s`` in iterations.
+    update : LinearUpdate
+        The algorithm's terms (:mod:`agentsim.algorithms.terms`).
+    inboxes : Inboxes
+        Laid out for ``update.senders()``; the channels deliver into it.
     """
 
-    def __init__(
-        self,
-        ids: np.ndarray,
-        leader_weights: Sequence[sp.sparray],
-        graph_at: np.ndarray,
-        self_delay: int,
-        beta: float,
-        inboxes: Inboxes,
-    ):
-        self.ids = np.asarray(ids, dtype=int)
-        self.graph_at = np.asarray(graph_at, dtype=int)
-        self.self_delay = int(self_delay)
-        self.beta = float(beta)
+    def __init__(self, update: LinearUpdate, inboxes: Inboxes):
         self.inboxes = inboxes
-        r = self.ids.size
-        self.self_weights = [v.diagonal()[:, None] for v in leader_weights]
-        self.mix = []
-        for v in leader_weights:
-            off = sp.coo_array(v - sp.diags_array(v.diagonal()))
-            a, b = off.row[off.data != 0], off.col[off.data != 0]
-            slots = inboxes.slots(self.ids[a], self.ids[b])
-            values = off.data[off.data != 0]
-            self.mix.append(sp.csr_array((values, (a, slots)), shape=(r, inboxes.sender.size)))
+        n, slots = update.n_agents, inboxes.sender.size
+        heard: list[tuple[np.ndarray | None, list]] = []
+        for term in update.messages:
+            matrices = []
+            for m in term.matrices:
+                c = sp.coo_array(m)
+                at_slot = inboxes.slots(c.row, c.col)
+                matrices.append(sparse(c.row, at_slot, c.data, n, slots))
+            _join(heard, term.at, matrices)
+        own: dict[int, list[tuple[np.ndarray | None, list]]] = {}
+        for term in update.selves:
+            _join(own.setdefault(term.delay, []), term.at, list(term.diagonals))
+        self.heard = [Rows(m, at) for at, m in heard]
+        self.own = [(d, Rows(m, at)) for d, group in own.items() for at, m in group]
 
     def update(self, k: int, history: np.ndarray) -> np.ndarray:
-        """``x(k+1)`` of every leader, shape ``(r, dim)``."""
+        """``x(k+1)`` of every agent, shape ``(N, dim)``; reads, never writes, ``history``."""
         ring = history.shape[0]
-        p = self.graph_at[k]
-        now = history[k % ring, self.ids]
-        own = history[(k - self.self_delay) % ring, self.ids]
-        mix = self.self_weights[p] * own + self.mix[p] @ self.inboxes.state
-        return (1.0 - self.beta) * now + self.beta * mix
+        state = self.inboxes.state
+        new = None
+        for product in self.heard:
+            if product.full and new is None:
+                new = product.value(k, state)
+            else:
+                new = np.zeros(history.shape[1:]) if new is None else new
+                product.add(k, state, new)
+        for d, product in self.own:
+            if new is None:
+                new = np.zeros(history.shape[1:])
+            product.add(k, history[(k - d) % ring], new)
+        return np.zeros(history.shape[1:]) if new is None else new
+
+
+def _join(groups: list, at: np.ndarray | None, matrices: list) -> None:
+    """Add ``matrices`` to the group of ``groups`` with the same schedule ``at``, or start one."""
+    for n, (other, parts) in enumerate(groups):
+        if same_schedule(other, at):
+            groups[n] = (other, [a + b for a, b in zip(parts, matrices, strict=True)])
+            return
+    groups.append((at, list(matrices)))

@@ -66,6 +66,8 @@ def bound_curves(model: Model | Theory) -> dict[str, np.ndarray | str]:
     setting.  The keys and what each bounds are :func:`statements`.
     """
     th = model if isinstance(model, Theory) else analyse(model)
+    if th.reason is not None:
+        return {key: NA + th.reason for key in statements(len(th.followers))}
     k = np.arange(th.iterations + 1)
     lemma2 = 2.0 * th.eta**k * th.leaders_norm0 if th.lemma2 is None else None
     curves: dict[str, np.ndarray | None] = {"leaders": None, "leader_spread": lemma2}
@@ -205,8 +207,16 @@ def summary(
     """The numbers of :func:`analyse` as JSON-ready data, with :func:`compare` when ``x`` is given.
 
     Undefined values are ``null`` with a reason (``eta_reason``), never NaN or inf.
+    For another algorithm than Algorithm 1 (``flat``) it says only that the
+    bounds do not apply, and why (``applicable``, ``reason``), and, with ``x``,
+    every bound as not applicable.
     """
     th = analyse(model)
+    if th.reason is not None:
+        data = {"algorithm": th.algorithm, "applicable": False, "reason": th.reason}
+        if x is not None:
+            data["bounds"] = compare(x, model, known, recorded)
+        return data
     rate = _num(th.eta)
     if th.eta is None:
         why = "beta = 1 with tau > 0: eta divides by (1 - beta)^tau = 0"
@@ -215,6 +225,9 @@ def summary(
     else:
         why = None
     data = {
+        "algorithm": th.algorithm,
+        "applicable": True,
+        "reason": None,
         "norm": "spectral norm of the (n, dim) matrix (Euclidean for dim = 1)",
         "tau_iterations": th.tau,
         "sigma": list(th.sigma),

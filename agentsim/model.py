@@ -1,10 +1,12 @@
-"""The resolved model of one run: network, initial values, steps, delays.
+"""The resolved model of one run: network, initial values, algorithm, delays.
 
 :func:`build_model` turns a :class:`~agentsim.scenario.Scenario` into a
 :class:`Model`, the one input both engines take.  All randomness comes from a
 single :class:`numpy.random.Generator` seeded with the scenario's ``seed``; it
 spawns one independent child stream for the network and one for the initial
-values, so that changing the graph does not change the initial values.
+values, so that changing the graph does not change the initial values.  Neither
+depends on the algorithm: the same seed gives the same network and initial
+values for ``two_time_scale`` and ``flat``.
 """
 
 from __future__ import annotations
@@ -14,10 +16,11 @@ from functools import cached_property
 
 import numpy as np
 
+from agentsim.algorithms import Algorithm, Flat, TwoTimeScale
 from agentsim.budget import check_scenario
 from agentsim.errors import NetworkError
 from agentsim.network import Network, build_network, check_assumptions
-from agentsim.scenario import CLUSTER_GRAPHS, LEADER_GRAPHS, Scenario
+from agentsim.scenario import CLUSTER_GRAPHS, LEADER_GRAPHS, AlgorithmSpec, Scenario
 from agentsim.scheduler import delay_iterations
 
 __all__ = ["Model", "build_model"]
@@ -36,10 +39,10 @@ class Model:
         Seconds per iteration.
     iterations : int
         Number of updates; states run from ``x(0)`` to ``x(iterations)``.
-    gamma, beta : float
-        Follower and leader step sizes, in (0, 1].
-    self_term : str
-        ``"delayed"`` (the self term uses ``x(k - d)``, Eq. (3)) or ``"fresh"`` (``x(k)``).
+    algorithm : TwoTimeScale or Flat
+        What the run computes (:mod:`agentsim.algorithms`); for ``two_time_scale``
+        its ``gamma``, ``beta`` and ``self_term`` are also :attr:`gamma`,
+        :attr:`beta` and :attr:`self_term`.
     cluster_latency : tuple of float
         ``tau_a`` of each cluster, seconds.
     leader_latency : float
@@ -56,9 +59,7 @@ class Model:
     initial: np.ndarray
     dt: float
     iterations: int
-    gamma: float
-    beta: float
-    self_term: str
+    algorithm: Algorithm
     cluster_latency: tuple[float, ...]
     leader_latency: float
     tolerance: float
@@ -68,6 +69,29 @@ class Model:
     @property
     def dim(self) -> int:
         return int(self.initial.shape[1])
+
+    def _two_time_scale(self, name: str):
+        if not isinstance(self.algorithm, TwoTimeScale):
+            raise AttributeError(
+                f"{name} applies to algorithm two_time_scale only; this model runs "
+                f"{self.algorithm.name}"
+            )
+        return getattr(self.algorithm, name)
+
+    @property
+    def gamma(self) -> float:
+        """Followers' step, in (0, 1] (``two_time_scale`` only)."""
+        return self._two_time_scale("gamma")
+
+    @property
+    def beta(self) -> float:
+        """Leaders' step, in (0, 1] (``two_time_scale`` only)."""
+        return self._two_time_scale("beta")
+
+    @property
+    def self_term(self) -> str:
+        """``"delayed"`` (``x(k - d)``, Eq. (3)) or ``"fresh"`` (``two_time_scale`` only)."""
+        return self._two_time_scale("self_term")
 
     @cached_property
     def cluster_delay(self) -> tuple[int, ...]:
@@ -81,13 +105,14 @@ class Model:
 
     @cached_property
     def cluster_self_delay(self) -> tuple[int, ...]:
-        """``s_a`` of each cluster: ``d_a`` for the delayed reading, 0 for fresh."""
-        return self.cluster_delay if self.self_term == "delayed" else (0,) * len(self.cluster_delay)
+        """``s_a`` of each cluster: ``d_a`` for the delayed reading, 0 for fresh (and flat)."""
+        delayed = self.algorithm.self_delayed
+        return self.cluster_delay if delayed else (0,) * len(self.cluster_delay)
 
     @cached_property
     def leader_self_delay(self) -> int:
-        """``s_C``: ``d_C`` for the delayed reading, 0 for fresh."""
-        return self.leader_delay if self.self_term == "delayed" else 0
+        """``s_C``: ``d_C`` for the delayed reading, 0 for fresh (and flat)."""
+        return self.leader_delay if self.algorithm.self_delayed else 0
 
     @cached_property
     def recorded(self) -> np.ndarray:
@@ -107,6 +132,12 @@ class Model:
 
 def _params(spec, table: dict[str, tuple[str, ...]]) -> dict:
     return {name: getattr(spec, name) for name in table.get(spec.graph, ())}
+
+
+def _algorithm(spec: AlgorithmSpec) -> Algorithm:
+    if spec.name == "flat":
+        return Flat(spec.alpha)
+    return TwoTimeScale(spec.gamma, spec.beta, spec.self_term)
 
 
 def build_model(scenario: Scenario) -> Model:
@@ -160,9 +191,7 @@ def build_model(scenario: Scenario) -> Model:
         initial=initial,
         dt=scenario.time.dt,
         iterations=scenario.time.iterations,
-        gamma=scenario.algorithm.gamma,
-        beta=scenario.algorithm.beta,
-        self_term=scenario.algorithm.self_term,
+        algorithm=_algorithm(scenario.algorithm),
         cluster_latency=tuple(c.latency),
         leader_latency=lead.latency,
         tolerance=scenario.metrics.tolerance,

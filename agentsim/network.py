@@ -9,6 +9,7 @@ shared read-only by the engines.
 from __future__ import annotations
 
 import warnings
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -23,6 +24,9 @@ from agentsim.topology import LeaderSchedule, follower_graph, leader_schedule
 from agentsim.weights import RULES, edge_weights, weight_problems
 
 __all__ = ["Network", "build_network", "check_assumptions"]
+
+#: Violations warned one by one; beyond, the first half of these and one summary line.
+WARNED = 6
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
@@ -130,6 +134,20 @@ class Network:
         offsets = self.leaders + 1
         parts = [e.astype(np.int64) + offsets[a] for a, e in enumerate(self.edges)]
         return np.concatenate(parts) if parts else np.zeros((0, 2), dtype=np.int64)
+
+    def whole_edges(self, p: int) -> np.ndarray:
+        """The edges of the whole graph ``G(k)`` for the schedule's ``p``-th leader graph.
+
+        ``(m, 2)`` agent ids, each undirected edge once: every ``G_a`` edge, every
+        leader-follower pair of a cluster, and the leader edges of ``schedule.graphs[p]``
+        (the graph of the flat baseline, MODEL.md).
+        """
+        followers = np.flatnonzero(~np.isin(np.arange(self.n_agents), self.leaders))
+        pairs = np.stack([self.leaders[self.cluster[followers]], followers], axis=1)
+        g = self.schedule.graphs[p]
+        ab = np.array(list(g.edges()), dtype=np.int64).reshape(-1, 2)
+        parts = [self._global_edges(), pairs.astype(np.int64), self.leaders[ab].reshape(-1, 2)]
+        return np.concatenate(parts)
 
     def weight_matrix(self) -> sp.csr_array:
         """The ``(N, N)`` follower weights: ``W_a`` blocks, leader rows and columns zero."""
@@ -245,16 +263,22 @@ def check_assumptions(
 ) -> list[str]:
     """Raise :class:`AssumptionError` on any violation, or warn when ``allow`` is set.
 
-    Messages start with ``source``, the scenario the network came from.
+    Messages start with ``source``, the scenario the network came from.  Beyond
+    :data:`WARNED` violations, the first few are warned one by
+    one and the rest in one summary line, so many clusters do not flood stderr.
     Returns the list of violations (empty when the network satisfies all three).
     """
-    problems = [f"{source}: {p}" for p in assumption_problems(network, follower_rule, leader_rule)]
-    if problems and not allow:
-        more = f" (and {len(problems) - 1} more)" if len(problems) > 1 else ""
-        hint = " (metropolis weights are valid on any graph)" if "weights =" in problems[0] else ""
-        raise AssumptionError(
-            f"{problems[0]}{more}{hint}; set allow_assumption_violations = true to simulate anyway"
-        )
-    for p in problems:
+    found = list(assumption_problems(network, follower_rule, leader_rule))
+    if found and not allow:
+        raise AssumptionError(found, source)  # one line; every violation kept as attributes
+    problems = [f"{source}: {p}" for p in found]
+    shown = problems if len(problems) <= WARNED else problems[: WARNED // 2]
+    for p in shown:
         warnings.warn(p, AssumptionWarning, stacklevel=2)
+    if len(shown) < len(problems):
+        rest = len(problems) - len(shown)
+        kinds = Counter(p.partition(":")[0] for p in found[len(shown) :])
+        counts = ", ".join(f"{kind}: {n}" for kind, n in sorted(kinds.items()))
+        summary = f"{source}: and {rest} more assumption violations ({counts}): see agentsim check"
+        warnings.warn(summary, AssumptionWarning, stacklevel=2)
     return problems

@@ -77,6 +77,7 @@ __all__ = [
     "lemma1_curve",
     "lemma2_warning",
     "matrix_norm",
+    "other_algorithm",
     "second_singular_value",
     "spread",
 ]
@@ -284,6 +285,11 @@ class Theory:
         Per cluster: None when the result applies, else why not.
     lemma2 : str or None
         None when Lemma 2 applies, else why not.
+    algorithm : str
+        The model's algorithm (:mod:`agentsim.algorithms`).
+    reason : str or None
+        Why none of Section III applies (another algorithm than Algorithm 1;
+        then the numbers are NaN), None when the model runs Algorithm 1.
     """
 
     iterations: int
@@ -306,6 +312,8 @@ class Theory:
     lemma2: str | None
     lemma3: tuple[str | None, ...]
     theorem1: tuple[str | None, ...]
+    algorithm: str = "two_time_scale"
+    reason: str | None = None
 
     @property
     def gamma_over_beta(self) -> float:
@@ -369,8 +377,57 @@ def _leader_problem(model: Model, used: np.ndarray) -> str | None:
     return None
 
 
+def other_algorithm(model: Model) -> str | None:
+    """Why Section III says nothing about ``model`` (it does not run Algorithm 1), or None."""
+    name = model.algorithm.name
+    if name == "two_time_scale":
+        return None
+    return (
+        f"the Section III bounds are about Algorithm 1 (algorithm two_time_scale); "
+        f"this run uses algorithm {name}"
+    )
+
+
+def _not_algorithm1(model: Model, reason: str) -> Theory:
+    """A :class:`Theory` whose every result is not applicable, for ``reason``."""
+    net = model.network
+    r, nan = net.n_clusters, math.nan
+    none = (reason,) * r
+    return Theory(
+        iterations=model.iterations,
+        gamma=nan,
+        beta=nan,
+        tau=model.leader_delay,
+        followers=tuple(s - 1 for s in net.sizes),
+        sigma=(nan,) * r,
+        delta_c=nan,
+        graphs_used=len(np.unique(net.schedule.at)),
+        beta_max=nan,
+        eta=None,
+        lemma2_condition=False,
+        p_max=_largest_row_norm(model.initial),
+        residual=nan,
+        leaders_norm0=nan,
+        followers_norm0=(nan,) * r,
+        lag0=(nan,) * r,
+        lemma1=none,
+        lemma2=reason,
+        lemma3=none,
+        theorem1=none,
+        algorithm=model.algorithm.name,
+        reason=reason,
+    )
+
+
 def analyse(model: Model) -> Theory:
-    """Compute Section III's quantities for ``model`` and which results apply to it."""
+    """Compute Section III's quantities for ``model`` and which results apply to it.
+
+    For another algorithm than Algorithm 1 (``flat``) nothing applies: every
+    result's reason says so, and :attr:`Theory.reason` too.
+    """
+    reason = other_algorithm(model)
+    if reason is not None:
+        return _not_algorithm1(model, reason)
     net = model.network
     used = np.unique(net.schedule.at)
     delta = max(
@@ -464,6 +521,8 @@ def _listed(values: tuple[float, ...]) -> str:
 
 def describe(th: Theory) -> list[str]:
     """What the theory says for a model, one line per quantity (printed by ``agentsim check``)."""
+    if th.reason is not None:
+        return [f"bounds     {NA}{th.reason}"]
     sig = _listed(th.sigma)
     rate = "undefined" if th.eta is None else f"{th.eta:.6g}"
     sep = "holds" if th.separated else "does not hold"
@@ -487,8 +546,11 @@ def describe(th: Theory) -> list[str]:
 
 
 def lemma2_warning(th: Theory) -> str | None:
-    """One line for ``agentsim run`` when Lemma 2's condition fails, else None."""
-    if th.lemma2_condition:
+    """One line for ``agentsim run`` when Lemma 2's condition fails, else None.
+
+    None too when the model does not run Algorithm 1 (there is no condition to fail).
+    """
+    if th.lemma2_condition or th.reason is not None:
         return None
     return (
         f"{th.condition} (delta_C = {th.delta_c:.4g}): Lemma 2 and Theorem 1 "

@@ -49,6 +49,37 @@ def reference(model) -> np.ndarray:
     return x
 
 
+def flat_reference(model) -> np.ndarray:
+    """MODEL.md's flat consensus, per agent with loops, its weights counted from the graph."""
+    net = model.network
+    n, big_k, alpha = net.n_agents, model.iterations, model.algorithm.alpha
+    x = np.empty((big_k + 1, n, model.dim))
+    x[0] = model.initial
+
+    def at(t, i):
+        return x[max(t, 0), i]
+
+    for k in range(big_k):
+        g = net.schedule.graphs[net.schedule.at[k]]
+        neighbours = {i: {} for i in range(n)}  # j -> d_ij
+        for a in range(net.n_clusters):
+            ids, lead, d = net.followers(a), int(net.leaders[a]), model.cluster_delay[a]
+            for u, v in net.follower_graphs[a].edges():
+                neighbours[ids[u]][ids[v]] = neighbours[ids[v]][ids[u]] = d
+            for i in ids:
+                neighbours[i][lead] = neighbours[lead][i] = d
+        for a, b in g.edges():
+            la, lb = int(net.leaders[a]), int(net.leaders[b])
+            neighbours[la][lb] = neighbours[lb][la] = model.leader_delay
+        for i in range(n):
+            step = 0.0
+            for j, d in neighbours[i].items():
+                u = 1.0 / (1 + max(len(neighbours[i]), len(neighbours[j])))
+                step = step + u * (at(k - d, j) - x[k, i])
+            x[k + 1, i] = x[k, i] + alpha * step
+    return x
+
+
 def small(**over) -> dict:
     data = {
         "name": "t",
@@ -231,7 +262,7 @@ def test_sink_sees_every_iteration_as_it_completes(engine):
 
 
 def test_unknown_engine_is_rejected():
-    with pytest.raises(ValueError, match="unknown engine 'fast'"):
+    with pytest.raises(ValueError, match=r"unknown engine .fast."):
         simulate(build_model(parse_scenario(small())), "fast")
 
 
@@ -314,3 +345,95 @@ def test_messages_past_the_horizon_count_as_in_flight_and_are_never_scheduled():
     assert result.messages["sent"] == 10 * (3 * 7 + 4)
     assert result.messages["delivered"] == 10 * 3 * 7
     assert result.messages["in_flight"] == 10 * 4
+
+
+# The flat baseline (MODEL.md, "A baseline algorithm: flat delayed consensus")
+
+
+@pytest.mark.parametrize(
+    "over",
+    [
+        {},
+        {"algorithm": {"name": "flat", "alpha": 0.4}, "initial": {"dim": 2}},
+        {"leaders": {"graph": "switching", "graphs": ["path", "complete", "star"], "period": 3}},
+        {"leaders": {"graph": "random", "p": 0.5, "period": 2}, "clusters": {"count": 5}},
+        {"time": {"dt": 0.5}, "leaders": {"latency": 2.3}, "clusters": {"latency": [0.7, 0, 2]}},
+        {"clusters": {"sizes": [1, 2, 6]}},
+        {"clusters": {"count": 1}},
+    ],
+    ids=["default", "alpha-dim2", "switching", "random", "per-cluster", "tiny", "one-cluster"],
+)
+def test_flat_engines_agree_with_each_other_and_the_equation(over):
+    data = small(**over)
+    data.setdefault("algorithm", {"name": "flat"})
+    model = build_model(parse_scenario(data))
+    des, mat = simulate(model, "des"), simulate(model, "matrix")
+    assert np.abs(des.x - mat.x).max() <= AGREE
+    assert np.abs(des.x - flat_reference(model)).max() <= AGREE
+    assert des.times() == mat.times()
+
+
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    sizes=st.lists(st.integers(1, 5), min_size=1, max_size=4),
+    tau=st.floats(0, 5, allow_nan=False),
+    tau_a=st.floats(0, 3, allow_nan=False),
+    alpha=st.floats(0.01, 1.0),
+    leader_graph=st.sampled_from(["path", "ring", "complete", "star", "random"]),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_flat_engines_agree_on_generated_scenarios(sizes, tau, tau_a, alpha, leader_graph, seed):
+    data = {
+        "name": "gen",
+        "seed": seed,
+        "time": {"iterations": 20},
+        "algorithm": {"name": "flat", "alpha": alpha},
+        "clusters": {"sizes": sizes, "graph": "path", "latency": tau_a},
+        "leaders": {"graph": leader_graph, "latency": tau},
+    }
+    model = build_model(parse_scenario(data))
+    x = simulate(model, "des").x
+    assert np.abs(x - simulate(model, "matrix").x).max() <= AGREE
+    assert np.abs(x - flat_reference(model)).max() <= AGREE
+    lo, hi = model.initial.min(axis=0), model.initial.max(axis=0)
+    assert (x >= lo - 1e-12).all() and (x <= hi + 1e-12).all()
+
+
+def test_flat_leaders_hear_their_followers_and_messages_follow_the_whole_graph():
+    data = small(
+        algorithm={"name": "flat"},
+        clusters={"count": 2, "size": 4, "graph": "path", "latency": 2.0},
+        leaders={"graph": "path", "latency": 5.0},
+        time={"iterations": 10},
+    )
+    result = simulate(build_model(parse_scenario(data)), "des")
+    # Per cluster and iteration: the 3-path's 4 directed links, leader to 3 followers and
+    # 3 followers to the leader; 2 leader links.  Delivered when k + d <= 9.
+    assert result.messages["sent"] == 10 * (2 * 10 + 2)
+    assert result.messages["delivered"] == 8 * 2 * 10 + 5 * 2
+
+
+def test_flat_differs_from_two_time_scale_on_the_same_network():
+    two = build_model(parse_scenario(small()))
+    flat = build_model(parse_scenario(small(algorithm={"name": "flat"})))
+    np.testing.assert_array_equal(two.initial, flat.initial)
+    assert simulate(two, "des").x.tobytes() != simulate(flat, "des").x.tobytes()
+
+
+@pytest.mark.parametrize(("leader", "cluster"), [(12, 1), (1e9, 12), (1e9, 1e9)])
+def test_flat_delays_beyond_the_horizon_give_identical_trajectories(leader, cluster):
+    def model(lead, clus):
+        data = small(
+            time={"iterations": 12},
+            algorithm={"name": "flat"},
+            clusters={"count": 3, "size": 4, "graph": "path", "latency": clus},
+            leaders={"graph": "path", "latency": lead},
+        )
+        with pytest.warns(HorizonWarning):
+            return build_model(parse_scenario(data))
+
+    at_horizon, beyond = model(min(leader, 12), min(cluster, 12)), model(leader, cluster)
+    for engine in ("des", "matrix"):
+        a, b = simulate(at_horizon, engine), simulate(beyond, engine)
+        assert a.x.tobytes() == b.x.tobytes(), engine
+        np.testing.assert_allclose(b.x, flat_reference(beyond), rtol=0, atol=AGREE)

@@ -406,3 +406,16 @@ def test_build_network_tags_the_table_and_graph_that_failed():
     exc = info.value
     assert (exc.section, exc.where, exc.values["radius"]) == ("clusters", "cluster 1: ", 0.01)
     assert exc.params == ("radius", "max_tries")
+
+
+def test_many_violations_warn_a_few_then_one_summary_line():
+    net = network((5,) * 10, "path", {}, "paper", "path", {}, "paper")
+    with pytest.warns(AssumptionWarning) as record:
+        problems = check_assumptions(net, "paper", "paper", allow=True, source="s.toml")
+    assert len(problems) == 22  # two per cluster, two for the leader graph
+    lines = [str(w.message) for w in record]
+    assert lines[:3] == problems[:3] and len(lines) == 4
+    assert lines[3] == (
+        "s.toml: and 19 more assumption violations (Assumption 1: 17, Assumption 2: 2): "
+        "see agentsim check"
+    )

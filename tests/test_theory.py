@@ -192,7 +192,7 @@ def test_fresh_self_term_really_escapes_the_delayed_bound():
     # (delta_C = 0, eta = 1 - beta) with tau = 2 and beta = 0.5 overshoot 2 eta^k ||X_l(0)||.
     data = {"clusters": {"count": 3, "size": 3}, "leaders": {"graph": "complete", "latency": 2}}
     delayed = model_of({**data, "algorithm": {"beta": 0.5}})
-    fresh = replace(delayed, self_term="fresh")
+    fresh = replace(delayed, algorithm=replace(delayed.algorithm, self_term="fresh"))
     curve = B.bound_curves(delayed)["leader_spread"]
     spread = B.measured(simulate(fresh, "matrix").x, fresh)["leader_spread"]
     assert np.flatnonzero(spread > curve + ATOL)[0] == 5
@@ -368,7 +368,8 @@ def test_simulation_stays_under_every_bound_when_the_assumptions_hold(data, shar
     if data["clusters"]["graph"] == "erdos_renyi":
         data["clusters"]["p"] = 0.7
     m = model_of(data)
-    m = replace(m, beta=share * T.analyse(m).beta_max)  # inside Lemma 2's range
+    beta = share * T.analyse(m).beta_max  # inside Lemma 2's range
+    m = replace(m, algorithm=replace(m.algorithm, beta=beta))
     th = T.analyse(m)
     assert th.lemma2_condition and th.lemma2 is None, th.lemma2
     x = simulate(m, "matrix").x

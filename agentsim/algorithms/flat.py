@@ -1,0 +1,92 @@
+"""The baseline the paper improves on: flat delayed consensus over the whole graph (MODEL.md).
+
+Every agent ``i``, leaders and followers alike, over ``G(k)`` (every ``G_a``
+edge, every leader-follower pair, the leader edges of ``G_C(k)``) with its
+Metropolis weights ``U(k)``::
+
+    x_i(k+1) = x_i(k) + alpha * sum_j u_ij(k) (x_j(k - d_ij) - x_i(k))
+
+``d_ij = d_C`` on leader edges and ``d_a`` on the edges inside cluster ``a``.
+The self term is always fresh: ``1 - alpha sum_j u_ij(k)``.  ``U(k)`` changes
+with ``k`` when the leader graph switches (a leader's degree changes, and with
+it every weight of its links), so every term follows the leader schedule.
+Links inside a cluster travel on its cluster's channel, both ways (leaders
+hear their followers), leader links on ``"leaders"``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from agentsim.algorithms.terms import LinearUpdate, MessageTerm, SelfTerm, sparse
+from agentsim.algorithms.two_time_scale import channel_name, cluster_channels
+from agentsim.weights import edge_weights
+
+if TYPE_CHECKING:
+    from agentsim.engines.base import Delays
+    from agentsim.model import Model
+
+__all__ = ["Flat"]
+
+
+@dataclass(frozen=True)
+class Flat:
+    """Flat delayed consensus with step ``alpha`` in (0, 1] (1: plain Metropolis averaging).
+
+    >>> Flat().alpha, Flat().self_delayed
+    (1.0, False)
+    """
+
+    alpha: float = 1.0
+
+    name = "flat"
+    self_delayed = False
+
+    def describe(self) -> str:
+        """One line: the name and the parameter.
+
+        >>> Flat(0.5).describe()
+        'flat: alpha = 0.5 (consensus over the whole graph, Metropolis weights, fresh self term)'
+        """
+        return (
+            f"{self.name}: alpha = {self.alpha:g} "
+            "(consensus over the whole graph, Metropolis weights, fresh self term)"
+        )
+
+    def update(self, model: Model, delays: Delays) -> LinearUpdate:
+        """The terms of the flat update for ``model``, with the engine's (capped) ``delays``."""
+        net = model.network
+        n, alpha = net.n_agents, self.alpha
+        groups = cluster_channels(model)
+        mixes: dict[str, list] = {name: [] for name in ("leaders", *map(channel_name, groups))}
+        selves = []
+        lead = np.zeros(n, dtype=bool)
+        lead[net.leaders] = True
+        for p in range(len(net.schedule.graphs)):
+            u = edge_weights(n, net.whole_edges(p), "metropolis").tocoo()
+            off = u.row != u.col
+            i, j, w = u.row[off], u.col[off], alpha * u.data[off]
+            between = lead[i] & lead[j]
+            mixes["leaders"].append(sparse(i[between], j[between], w[between], n))
+            for latency, clusters in groups.items():
+                inside = ~between & np.isin(net.cluster[i], clusters)
+                mixes[channel_name(latency)].append(sparse(i[inside], j[inside], w[inside], n))
+            selves.append(1.0 - np.bincount(i, weights=w, minlength=n))
+        at = net.schedule.at
+        messages = [
+            MessageTerm(
+                channel_name(latency),
+                latency,
+                delays.cluster[clusters[0]],
+                tuple(mixes[channel_name(latency)]),
+                at,
+            )
+            for latency, clusters in groups.items()
+        ]
+        messages.append(
+            MessageTerm("leaders", model.leader_latency, delays.leader, tuple(mixes["leaders"]), at)
+        )
+        return LinearUpdate(n, tuple(messages), (SelfTerm(0, tuple(selves), at),))

@@ -1,0 +1,127 @@
+"""Algorithm 1 of the paper, Eq. (1)-(3), as linear delayed terms (MODEL.md, "Updates").
+
+Follower ``i`` of cluster ``a`` and the leader ``l`` of cluster ``a``::
+
+    x_i(k+1) = (1 - gamma) [w_ii x_i(k - s_a) + sum_j w_ij x_j(k - d_a)] + gamma x_l(k - d_a)
+    x_l(k+1) = (1 - beta) x_l(k) + beta [v_aa x_l(k - s_C) + sum_b v_ab x_b(k - d_C)]
+
+with ``V = V(k)``.  Followers hear their ``G_a`` neighbours and their leader on
+their cluster's channel; leaders hear the leaders they are ever linked to on
+the ``"leaders"`` channel, and never their followers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from agentsim.algorithms.terms import LinearUpdate, MessageTerm, SelfTerm, sparse
+from agentsim.errors import toml_value
+
+if TYPE_CHECKING:
+    from agentsim.engines.base import Delays
+    from agentsim.model import Model
+
+__all__ = ["SELF_TERMS", "TwoTimeScale", "cluster_channels"]
+
+SELF_TERMS = ("delayed", "fresh")
+
+
+def cluster_channels(model: Model) -> dict[float, list[int]]:
+    """The clusters of each distinct ``tau_a`` (seconds): they share one channel."""
+    out: dict[float, list[int]] = {}
+    for a, latency in enumerate(model.cluster_latency):
+        out.setdefault(latency, []).append(a)
+    return out
+
+
+def channel_name(latency: float) -> str:
+    """The name of the intra-cluster channel of latency ``latency`` seconds."""
+    return f"clusters at {latency:g} s"
+
+
+@dataclass(frozen=True)
+class TwoTimeScale:
+    """The two-time-scale method: followers step ``gamma`` (fast), leaders ``beta`` (slow).
+
+    Parameters
+    ----------
+    gamma, beta : float
+        Step sizes in (0, 1].
+    self_term : str
+        ``"delayed"``: an agent's own value is as old as its neighbours'
+        (``s = d``, Eq. (3)); ``"fresh"``: its current value (``s = 0``).
+
+    >>> TwoTimeScale(0.5, 0.1).self_delayed
+    True
+    """
+
+    gamma: float = 0.5
+    beta: float = 0.1
+    self_term: str = "delayed"
+
+    name = "two_time_scale"
+
+    @property
+    def self_delayed(self) -> bool:
+        """Whether the self term uses the neighbours' delay (``self_term = "delayed"``)."""
+        return self.self_term == "delayed"
+
+    def describe(self) -> str:
+        """One line: the name and the parameters.
+
+        >>> TwoTimeScale(0.5, 0.1, "fresh").describe()
+        'two_time_scale: gamma = 0.5, beta = 0.1, self term "fresh"'
+        """
+        return (
+            f"{self.name}: gamma = {self.gamma:g}, beta = {self.beta:g}, "
+            f"self term {toml_value(self.self_term)}"
+        )
+
+    def update(self, model: Model, delays: Delays) -> LinearUpdate:
+        """The terms of Eq. (1)-(2) for ``model``, with the engine's (capped) ``delays``."""
+        net = model.network
+        n, gamma, beta = net.n_agents, self.gamma, self.beta
+        weights = net.weight_matrix()
+        w = weights.tocoo()
+        off = w.row != w.col
+        leader_of = net.leaders[net.cluster]
+        messages, selves = [], []
+        for latency, clusters in cluster_channels(model).items():
+            every = len(clusters) == net.n_clusters
+            rows = off if every else np.isin(net.cluster[w.row], clusters) & off
+            ids = np.concatenate([net.followers(a) for a in clusters]).astype(np.int64)
+            m = sparse(
+                np.concatenate([w.row[rows], ids]),
+                np.concatenate([w.col[rows], leader_of[ids]]),
+                np.concatenate([(1.0 - gamma) * w.data[rows], np.full(ids.size, gamma)]),
+                n,
+            )
+            delay = delays.cluster[clusters[0]]
+            messages.append(MessageTerm(channel_name(latency), latency, delay, (m,)))
+        follower = (1.0 - gamma) * weights.diagonal()
+        follower[net.leaders] = 0.0
+        own = np.asarray(delays.cluster_self)[net.cluster]
+        for s in sorted(set(own[np.isin(np.arange(n), net.leaders, invert=True)].tolist())):
+            selves.append(SelfTerm(s, (np.where(own == s, follower, 0.0),)))
+
+        at = net.schedule.at
+        leaders = net.leaders
+        now = np.zeros(n)
+        now[leaders] = 1.0 - beta
+        selves.append(SelfTerm(0, (now,)))
+        mixes, diagonals = [], []
+        for v in net.leader_matrices:
+            c = v.tocoo()
+            keep = c.row != c.col
+            rows, cols = leaders[c.row[keep]], leaders[c.col[keep]]
+            mixes.append(sparse(rows, cols, beta * c.data[keep], n))
+            d = np.zeros(n)
+            d[leaders] = beta * v.diagonal()
+            diagonals.append(d)
+        selves.append(SelfTerm(delays.leader_self, tuple(diagonals), at))
+        latency = model.leader_latency
+        messages.append(MessageTerm("leaders", latency, delays.leader, tuple(mixes), at))
+        return LinearUpdate(n, tuple(messages), tuple(selves))
