@@ -17,6 +17,7 @@ is imported only then.
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from typing import Any
 
 from agentsim.engines import simulate
@@ -26,7 +27,7 @@ from agentsim.sweep import Plan, SweepResult, make_row, outcome, ratio
 from agentsim.sweep_output import format_value, table
 from agentsim.transaction import Outputs
 
-__all__ = ["compare_lines", "labels", "record_variants", "variants"]
+__all__ = ["Variant", "compare_lines", "labels", "record_variants", "variants"]
 
 
 def labels(plan: Plan) -> list[str]:
@@ -50,27 +51,55 @@ def labels(plan: Plan) -> list[str]:
     return out
 
 
-def variants(result: SweepResult) -> list[dict[str, Any]]:
+@dataclass(frozen=True)
+class Variant:
+    """One variant of a comparison: when its clusters, leaders and network agreed.
+
+    Attributes
+    ----------
+    label : str
+        ``KEY=VALUE`` of its varied values (:func:`labels`).
+    values : dict of str to object
+        Its varied values, by key.
+    clusters_seconds, leaders_seconds, network_seconds : float or None
+        Seconds of simulated time until ``intra``, ``leaders`` and ``global``
+        stay within tolerance (None: never).
+    clusters_over_leaders, clusters_over_network : float or None
+        The ratios of those times (None when either is missing or the second 0).
+    verdict, oscillation : str
+        The network's (:mod:`agentsim.verdict`).
+    """
+
+    label: str
+    values: dict[str, Any]
+    clusters_seconds: float | None
+    leaders_seconds: float | None
+    network_seconds: float | None
+    clusters_over_leaders: float | None
+    clusters_over_network: float | None
+    verdict: str
+    oscillation: str
+
+
+def variants(result: SweepResult) -> list[Variant]:
     """Per run: label, varied values, the three times (seconds), their ratios, the verdict."""
     names = labels(result.plan)
     out = []
     for row in result.rows:
-        m = row["measures"]
-        clusters, leaders, network = (
-            m[name]["time_seconds"] for name in ("intra", "leaders", "global")
-        )
+        clusters, leaders, network = (row.seconds(m) for m in ("intra", "leaders", "global"))
+        o = row.outcome
         out.append(
-            {
-                "label": names[row["run"]],
-                "values": row["values"],
-                "clusters_seconds": clusters,
-                "leaders_seconds": leaders,
-                "network_seconds": network,
-                "clusters_over_leaders": ratio(clusters, leaders),
-                "clusters_over_network": ratio(clusters, network),
-                "verdict": row["verdict"],
-                "oscillation": row["oscillation"],
-            }
+            Variant(
+                names[row.run],
+                row.values,
+                clusters,
+                leaders,
+                network,
+                ratio(clusters, leaders),
+                ratio(clusters, network),
+                o.verdict,
+                o.oscillation,
+            )
         )
     return out
 
@@ -97,14 +126,14 @@ def compare_lines(result: SweepResult) -> list[str]:
     ]
     rows = [
         [
-            v["label"],
-            _seconds(v["clusters_seconds"]),
-            _seconds(v["leaders_seconds"]),
-            _seconds(v["network_seconds"]),
-            _ratio(v["clusters_over_leaders"]),
-            _ratio(v["clusters_over_network"]),
-            v["verdict"],
-            v["oscillation"],
+            v.label,
+            _seconds(v.clusters_seconds),
+            _seconds(v.leaders_seconds),
+            _seconds(v.network_seconds),
+            _ratio(v.clusters_over_leaders),
+            _ratio(v.clusters_over_network),
+            v.verdict,
+            v.oscillation,
         ]
         for v in variants(result)
     ]

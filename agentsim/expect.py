@@ -29,9 +29,10 @@ from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import Any
 
-from agentsim.errors import AgentsimWarning
+from agentsim.errors import AgentsimWarning, SweepError
 from agentsim.scenario import SWEEP_EXPECT, Scenario
-from agentsim.sweep import SerialExecutor, SweepError, SweepResult, execute, plan, run_one
+from agentsim.sweep import SerialExecutor, SweepResult, execute, plan, run_one
+from agentsim.verdict import Outcome
 
 __all__ = ["Check", "Report", "check_outcome", "check_scenario", "check_sweep"]
 
@@ -67,28 +68,28 @@ def _show(value: Any, unit: str = "") -> str:
     return f"{value:g}{unit}"
 
 
-def check_outcome(expect: dict[str, Any], outcome: dict[str, Any]) -> list[Check]:
+def check_outcome(expect: dict[str, Any], outcome: Outcome) -> list[Check]:
     """Check the run-level keys of ``expect`` against a run's :func:`~agentsim.sweep.outcome`."""
     checks = []
     for key, want in expect.items():
         if key in SWEEP_EXPECT:
             continue
         if key == "consensus":
-            got, ok = outcome["consensus"], outcome["consensus"] == want
+            got, ok = outcome.consensus, outcome.consensus == want
         elif key == "verdict":
-            got, ok = outcome["verdict"], outcome["verdict"] == want
+            got, ok = outcome.verdict, outcome.verdict == want
         elif key == "oscillation":
-            got, ok = outcome["oscillation"], outcome["oscillation"] == want
+            got, ok = outcome.oscillation, outcome.oscillation == want
         elif key == "oscillates":
-            got = outcome["oscillation"] == "sustained"
+            got = outcome.oscillation == "sustained"
             ok = got == want
         else:
             measure, _, what = key.partition("_")
-            m = outcome["measures"][measure]
+            m = outcome.measures[measure]
             if what == "final_max":
-                checks.append(Check(key, want, m["final"], m["final"] <= want))
+                checks.append(Check(key, want, m.final, m.final <= want))
                 continue
-            got = m["time_seconds"]
+            got = m.time_seconds
             if what == "time_min":
                 ok = got is None or got >= want
             else:
@@ -106,7 +107,7 @@ def check_sweep(expect: dict[str, Any], result: SweepResult, measure: str) -> li
     fit = None if fits is None else fits[measure]
     for key, want in expect.items():
         if key == "sweep_consensus":
-            got = all(row["consensus"] for row in result.rows)
+            got = all(row.outcome.consensus for row in result.rows)
             checks.append(Check(key, want, got, got == want))
         elif key in ("slope_min", "slope_max", "r2_min"):
             got = None if fit is None else (fit.r2 if key == "r2_min" else fit.slope)
@@ -155,10 +156,10 @@ def check_scenario(
     if not expect:
         return Report(scenario, engine, ())
     answer = run_one(scenario.to_dict(), scenario.source, (), engine)
-    if "error" in answer:
-        raise SweepError(answer["error"])
-    notes = dict.fromkeys(answer["warnings"])
-    checks = check_outcome(expect, answer["outcome"])
+    if answer.error is not None:
+        raise SweepError(answer.error)
+    notes = dict.fromkeys(answer.warnings)
+    checks = check_outcome(expect, answer.outcome)
     if scenario.sweep is not None and any(k in SWEEP_EXPECT for k in expect):
         result = execute(plan(scenario, engine=engine), executor or SerialExecutor())
         checks += check_sweep(expect, result, scenario.sweep.measure)

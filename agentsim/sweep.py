@@ -5,8 +5,12 @@ parsed there, so a bad ``--vary`` fails before anything runs) and executed by
 any :class:`concurrent.futures.Executor` (:func:`execute`): local processes, the
 :class:`SerialExecutor` here, or a distributed executor, without change.  What
 is submitted is the module-level :func:`run_one` with plain data (the scenario
-file's own data, the run's overrides, the engine) and what comes back is plain data, so
-every executor can pickle both.
+file's own data, the run's overrides, the engine) and what comes back is a
+:class:`RunAnswer`, a module-level frozen dataclass of plain data, so every
+executor can pickle both.  A run's measured behaviour is an
+:class:`~agentsim.verdict.Outcome`; a row of the sweep, a :class:`Row` (the run's
+place in the sweep, then its outcome); each has ``to_dict()``, the plain data
+``sweep.json`` writes.
 
 Results are sorted by run index, and nothing in them depends on the executor,
 the number of workers or the order in which runs finish: the same sweep gives
@@ -33,17 +37,26 @@ from typing import Any
 import numpy as np
 
 from agentsim.engines import ENGINES, simulate
-from agentsim.engines.base import Result
-from agentsim.errors import MISSING, AgentsimError, AgentsimWarning, ScenarioError
+from agentsim.errors import (
+    MISSING,
+    AgentsimError,
+    AgentsimWarning,
+    ScenarioError,
+    SweepError,
+    check_choice,
+)
 from agentsim.metrics import MEASURES
 from agentsim.model import build_model
+from agentsim.result import Result
 from agentsim.scenario import Scenario, check_vary, parse_scenario
 from agentsim.vary import Vary, parse_vary, product
-from agentsim.verdict import judge
+from agentsim.verdict import Outcome, judge_run
 
 __all__ = [
     "Fit",
     "Plan",
+    "Row",
+    "RunAnswer",
     "RunSpec",
     "SerialExecutor",
     "SweepError",
@@ -58,10 +71,6 @@ __all__ = [
     "run_one",
     "warning_line",
 ]
-
-
-class SweepError(AgentsimError):
-    """A run of a sweep failed (its network could not be built, for example)."""
 
 
 class SerialExecutor(Executor):
@@ -161,8 +170,7 @@ def plan(
     n = replicates if replicates is not None else (spec.replicates if spec else 1)
     if n < 1:
         raise ScenarioError("--replicates", "", n, "must be >= 1")
-    if engine not in ENGINES:
-        raise ValueError(f"unknown engine {engine!r}; valid: {', '.join(ENGINES)}")
+    check_choice("engine", engine, ENGINES)
     keys = [v.key for v in varies]
     if "seed" in keys and n > 1:
         raise ScenarioError("--vary", "seed", MISSING, "vary the seed or give replicates, not both")
@@ -185,45 +193,44 @@ def plan(
     return Plan(scenario, varies, n, engine, tuple(runs), data)
 
 
-def outcome(result: Result) -> dict[str, Any]:
-    """A run's measured behaviour, as plain data: times, finals and verdicts per measure.
+def outcome(result: Result) -> Outcome:
+    """A run's measured behaviour: times, finals and verdicts per measure.
 
     Times are iterations and seconds (None: not reached); ``consensus``,
     ``verdict`` and ``oscillation`` are those of the ``global`` measure, the whole
     network's disagreement (:mod:`agentsim.verdict`).
     """
     model = result.model
-    measures = {}
-    for name in MEASURES:
-        v = judge(result.measures.values[name], model.tolerance)
-        measures[name] = {
-            "time_iterations": v.time,
-            "time_seconds": None if v.time is None else v.time * model.dt,
-            "final": v.final,
-            "verdict": v.state,
-            "oscillation": v.oscillation,
-            "peaks": v.peaks,
-        }
-    whole = measures["global"]
-    return {
-        "dt_seconds": model.dt,
-        "iterations": model.iterations,
-        "tolerance": model.tolerance,
-        "measures": measures,
-        "consensus": whole["verdict"] == "consensus",
-        "verdict": whole["verdict"],
-        "oscillation": whole["oscillation"],
-    }
+    return judge_run(result.measures.values, model.tolerance, model.dt, model.iterations)
 
 
-def run_one(data: dict, source: str, overrides: Sequence[str], engine: str) -> dict[str, Any]:
+@dataclass(frozen=True, slots=True)
+class RunAnswer:
+    """What :func:`run_one` sends back: the run's outcome and warnings, or its error.
+
+    Attributes
+    ----------
+    outcome : Outcome or None
+        None when the run failed.
+    warnings : tuple of str
+        Every warning the run raised, once each, one line each.
+    error : str or None
+        The failure's one-line message; None when the run succeeded.
+    """
+
+    outcome: Outcome | None
+    warnings: tuple[str, ...] = ()
+    error: str | None = None
+
+
+def run_one(data: dict, source: str, overrides: Sequence[str], engine: str) -> RunAnswer:
     """Parse, build and simulate one run; return its :func:`outcome`, or its error.
 
-    Module-level, plain data in and out, so any executor can ship it.  Returns
-    ``{"outcome": ..., "warnings": [...]}`` or ``{"error": message}``: exceptions
-    are not raised across the executor, where they might not unpickle.  The
-    warnings are every warning the run raised, once each, one line each (see
-    :func:`warning_line`).
+    Module-level, plain data in and a frozen dataclass of plain data out, so any
+    executor can ship it.  A failure (an :class:`~agentsim.errors.AgentsimError`)
+    comes back as :attr:`RunAnswer.error`: exceptions are not raised across the
+    executor, where they might not unpickle.  The warnings are every warning the
+    run raised, once each, one line each (see :func:`warning_line`).
     """
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -231,9 +238,9 @@ def run_one(data: dict, source: str, overrides: Sequence[str], engine: str) -> d
             scenario = parse_scenario(data, source, overrides)
             result = simulate(build_model(scenario), engine)
         except AgentsimError as exc:
-            return {"error": str(exc)}
-    notes = list(dict.fromkeys(warning_line(w) for w in caught))
-    return {"outcome": outcome(result), "warnings": notes}
+            return RunAnswer(None, error=str(exc))
+    notes = tuple(dict.fromkeys(warning_line(w) for w in caught))
+    return RunAnswer(outcome(result), notes)
 
 
 def warning_line(caught: warnings.WarningMessage) -> str:
@@ -300,11 +307,43 @@ def fit_line(x: Sequence[float], y: Sequence[float | None]) -> Fit:
 
 
 @dataclass(frozen=True)
+class Row:
+    """One run of a sweep: its index, varied values (by key), replicate and seed, and outcome.
+
+    ``values`` maps each varied key to the run's value (do not change it).
+    """
+
+    run: int
+    values: dict[str, Any]
+    replicate: int
+    seed: int
+    outcome: Outcome
+
+    def seconds(self, measure: str) -> float | None:
+        """Measure ``measure``'s time to tolerance, seconds (None: not reached)."""
+        return self.outcome.measures[measure].time_seconds
+
+    def iterations(self, measure: str) -> int | None:
+        """Measure ``measure``'s time to tolerance, iterations (None: not reached)."""
+        return self.outcome.measures[measure].time_iterations
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data, as ``sweep.json`` writes the run: where it is, then its outcome."""
+        return {
+            "run": self.run,
+            "values": dict(self.values),
+            "replicate": self.replicate,
+            "seed": self.seed,
+            **self.outcome.to_dict(),
+        }
+
+
+@dataclass(frozen=True)
 class SweepResult:
     """A finished sweep: the plan and one row per run, in run order."""
 
     plan: Plan
-    rows: tuple[dict[str, Any], ...]
+    rows: tuple[Row, ...]
     warnings: tuple[str, ...] = ()
 
     def fits(self) -> dict[str, Fit] | None:
@@ -314,22 +353,14 @@ class SweepResult:
         """
         if len(self.plan.varies) != 1 or not self.plan.varies[0].numeric:
             return None
-        x = [row["values"][self.plan.keys[0]] for row in self.rows]
-        return {
-            name: fit_line(x, [row["measures"][name]["time_iterations"] for row in self.rows])
-            for name in MEASURES
-        }
+        x = [row.values[self.plan.keys[0]] for row in self.rows]
+        return {name: fit_line(x, [row.iterations(name) for row in self.rows]) for name in MEASURES}
 
 
-def make_row(run: RunSpec, keys: Sequence[str], measured: dict[str, Any]) -> dict[str, Any]:
-    """A table row: the run's index, varied values, replicate and seed, then its outcome."""
-    return {
-        "run": run.index,
-        "values": dict(zip(keys, run.values, strict=True)),
-        "replicate": run.replicate,
-        "seed": run.seed,
-        **measured,
-    }
+def make_row(run: RunSpec, keys: Sequence[str], measured: Outcome) -> Row:
+    """The row of ``run``: its index, varied values (``keys``), replicate and seed, and outcome."""
+    values = dict(zip(keys, run.values, strict=True))
+    return Row(run.index, values, run.replicate, run.seed, measured)
 
 
 def execute(
@@ -351,18 +382,18 @@ def execute(
         for run in sweep.runs
     }
     total = len(futures)
-    done: dict[int, dict[str, Any]] = {}
-    notes: dict[int, list[str]] = {}
+    done: dict[int, Row] = {}
+    notes: dict[int, tuple[str, ...]] = {}
     try:
         for future in as_completed(futures):
             run = futures[future]
-            answer = future.result()
-            if "error" in answer:
+            answer: RunAnswer = future.result()
+            if answer.error is not None:
                 parts = [f"{k}={v}" for k, v in zip(sweep.keys, run.values, strict=True)]
                 label = ", ".join([*parts, f"seed={run.seed}"])
-                raise SweepError(f"run {run.index} ({label}) failed: {answer['error']}")
-            notes[run.index] = answer["warnings"]
-            done[run.index] = make_row(run, sweep.keys, answer["outcome"])
+                raise SweepError(f"run {run.index} ({label}) failed: {answer.error}")
+            notes[run.index] = answer.warnings
+            done[run.index] = make_row(run, sweep.keys, answer.outcome)
             if progress is not None:
                 progress(len(done), total)
     finally:

@@ -59,12 +59,19 @@ def _time(k: int | None) -> str:
     return "-" if k is None else str(k)
 
 
-def table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
-    """Right-aligned columns, two spaces apart, the first left-aligned.
+def table(
+    header: Sequence[str], rows: Sequence[Sequence[str]], markdown: bool = False
+) -> list[str]:
+    """Right-aligned columns, two spaces apart, the first left-aligned; or a Markdown table.
 
     >>> table(["a", "bb"], [["x", "1"], ["yyy", "22"]])
     ['a    bb', 'x     1', 'yyy  22']
+    >>> table(["a", "bb"], [["x", "1"]], markdown=True)
+    ['| a | bb |', '|---|---|', '| x | 1 |']
     """
+    if markdown:
+        lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        return lines + ["| " + " | ".join(row) + " |" for row in rows]
     widths = [max(len(str(c)) for c in col) for col in zip(header, *rows, strict=True)]
 
     def line(cells: Sequence[str]) -> str:
@@ -84,17 +91,13 @@ def table_lines(result: SweepResult) -> list[str]:
     header += [*MEASURES, "final global", "consensus", "verdict", "oscillation"]
     rows = []
     for row in result.rows:
-        m = row["measures"]
-        cells = [str(row["run"]), *(format_value(row["values"][k]) for k in plan.keys)]
+        o = row.outcome
+        cells = [str(row.run), *(format_value(row.values[k]) for k in plan.keys)]
         if plan.replicates > 1:
-            cells += [str(row["replicate"]), str(row["seed"])]
-        cells += [_time(m[name]["time_iterations"]) for name in MEASURES]
-        cells += [
-            f"{m['global']['final']:.3e}",
-            "yes" if row["consensus"] else "no",
-            row["verdict"],
-            row["oscillation"],
-        ]
+            cells += [str(row.replicate), str(row.seed)]
+        cells += [_time(row.iterations(name)) for name in MEASURES]
+        cells += [f"{o.network.final:.3e}", "yes" if o.consensus else "no"]
+        cells += [o.verdict, o.oscillation]
         rows.append(cells)
     lines = [
         f"sweep      {plan.scenario.name}: {len(result.rows)} runs on {plan.engine}; "
@@ -145,12 +148,13 @@ def csv_text(result: SweepResult) -> str:
     writer = csv.writer(out, lineterminator="\n")
     writer.writerow(header)
     for row in result.rows:
-        cells: list[Any] = [row["run"], *(row["values"][k] for k in plan.keys)]
-        cells += [row["replicate"], row["seed"]]
+        o = row.outcome
+        cells: list[Any] = [row.run, *(row.values[k] for k in plan.keys)]
+        cells += [row.replicate, row.seed]
         for name in MEASURES:
-            m = row["measures"][name]
-            cells += [m["time_iterations"], m["time_seconds"], m["final"]]
-        cells += [row["consensus"], row["verdict"], row["oscillation"]]
+            m = o.measures[name]
+            cells += [m.time_iterations, m.time_seconds, m.final]
+        cells += [o.consensus, o.verdict, o.oscillation]
         writer.writerow([_csv_value(c) for c in cells])
     return out.getvalue()
 
@@ -166,7 +170,7 @@ def json_data(result: SweepResult, version: str) -> dict[str, Any]:
         "engine": plan.engine,
         "vary": {v.key: list(v.values) for v in plan.varies},
         "replicates": plan.replicates,
-        "runs": list(result.rows),
+        "runs": [row.to_dict() for row in result.rows],
         "fit": None
         if fits is None
         else {"key": plan.keys[0], "measures": {n: f.as_dict() for n, f in fits.items()}},

@@ -55,11 +55,13 @@ decay, constant, growing, damped and undamped sines).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from agentsim.metrics import time_to_tolerance
+from agentsim.metrics import MEASURES, time_to_tolerance
 
 __all__ = [
     "DECAY",
@@ -67,9 +69,12 @@ __all__ = [
     "OSCILLATIONS",
     "PROMINENCE",
     "STATES",
+    "MeasureOutcome",
+    "Outcome",
     "Verdict",
     "envelope_ratio",
     "judge",
+    "judge_run",
     "peaks",
     "prominences",
 ]
@@ -241,3 +246,127 @@ def judge(series: np.ndarray, tolerance: float) -> Verdict:
     else:
         oscillation = "none"
     return Verdict(state, oscillation, time, float(s[-1]), ratio, peaks(s, above=tolerance))
+
+
+# --- a run's outcome: the verdicts of its measures, as data ---------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class MeasureOutcome:
+    """What the rules say about one measure of a run, with its time in both units.
+
+    Attributes
+    ----------
+    time_iterations : int or None
+        Time to tolerance, iterations (None: not reached).
+    time_seconds : float or None
+        The same in seconds of simulated time, ``time_iterations * dt``.
+    final : float
+        The measure's last value.
+    verdict : str
+        One of :data:`STATES`.
+    oscillation : str
+        One of :data:`OSCILLATIONS`.
+    peaks : int
+        Prominent peaks above the tolerance in the whole run.
+    """
+
+    time_iterations: int | None
+    time_seconds: float | None
+    final: float
+    verdict: str
+    oscillation: str
+    peaks: int
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data, keys in field order (as ``sweep.json`` writes them)."""
+        return {
+            "time_iterations": self.time_iterations,
+            "time_seconds": self.time_seconds,
+            "final": self.final,
+            "verdict": self.verdict,
+            "oscillation": self.oscillation,
+            "peaks": self.peaks,
+        }
+
+
+@dataclass(frozen=True, slots=True)
+class Outcome:
+    """A run's measured behaviour: horizon, tolerance and a :class:`MeasureOutcome` per measure.
+
+    ``consensus``, ``verdict`` and ``oscillation`` are those of the ``global``
+    measure, the whole network's disagreement.  Module-level and frozen, so it
+    pickles across any executor.
+
+    Attributes
+    ----------
+    dt_seconds : float
+        Seconds per iteration.
+    iterations : int
+        The run's horizon, iterations.
+    tolerance : float
+        ``eps``, in the measures' units.
+    measures : dict of str to MeasureOutcome
+        One per name of :data:`agentsim.metrics.MEASURES`, in that order.
+    """
+
+    dt_seconds: float
+    iterations: int
+    tolerance: float
+    measures: Mapping[str, MeasureOutcome]
+
+    @property
+    def network(self) -> MeasureOutcome:
+        """The ``global`` measure's outcome."""
+        return self.measures["global"]
+
+    @property
+    def verdict(self) -> str:
+        """The network's verdict, one of :data:`STATES`."""
+        return self.network.verdict
+
+    @property
+    def consensus(self) -> bool:
+        """True when the network's verdict is ``"consensus"``."""
+        return self.network.verdict == "consensus"
+
+    @property
+    def oscillation(self) -> str:
+        """The network's oscillation, one of :data:`OSCILLATIONS`."""
+        return self.network.oscillation
+
+    def seconds(self, measure: str) -> float | None:
+        """Measure ``measure``'s time to tolerance, seconds (None: not reached)."""
+        return self.measures[measure].time_seconds
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data, as ``sweep.json`` writes a run (after its run, values, replicate, seed)."""
+        return {
+            "dt_seconds": self.dt_seconds,
+            "iterations": self.iterations,
+            "tolerance": self.tolerance,
+            "measures": {name: m.to_dict() for name, m in self.measures.items()},
+            "consensus": self.consensus,
+            "verdict": self.verdict,
+            "oscillation": self.oscillation,
+        }
+
+
+def judge_run(
+    values: Mapping[str, np.ndarray], tolerance: float, dt: float, iterations: int
+) -> Outcome:
+    """:func:`judge` every measure of a run; ``values`` per measure name, shape ``(K + 1,)``.
+
+    ``dt`` is seconds per iteration, ``iterations`` the horizon ``K``.
+
+    >>> k = np.arange(301.0)
+    >>> o = judge_run({m: 0.9**k for m in MEASURES}, 1e-3, 0.5, 300)
+    >>> o.consensus, o.measures["intra"].time_iterations, o.seconds("intra")
+    (True, 66, 33.0)
+    """
+    measures = {}
+    for name in MEASURES:
+        v = judge(values[name], tolerance)
+        seconds = None if v.time is None else v.time * dt
+        measures[name] = MeasureOutcome(v.time, seconds, v.final, v.state, v.oscillation, v.peaks)
+    return Outcome(dt, iterations, tolerance, measures)

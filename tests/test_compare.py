@@ -42,18 +42,16 @@ def test_variants_hold_times_in_seconds_and_ratios():
     s = parse_scenario({**TINY, "time": {"dt": 0.5, "iterations": 240}}, "t.toml")
     result = execute(plan(s, ["clusters.latency=0,1.5"], 1, "matrix"), SerialExecutor())
     rows = variants(result)
-    assert [v["label"] for v in rows] == ["latency=0", "latency=1.5"]
+    assert [v.label for v in rows] == ["latency=0", "latency=1.5"]
     for v, row in zip(rows, result.rows, strict=True):
-        m = row["measures"]
-        assert v["clusters_seconds"] == m["intra"]["time_seconds"]
-        assert v["clusters_seconds"] == m["intra"]["time_iterations"] * 0.5
-        assert v["network_seconds"] == m["global"]["time_seconds"]
-        assert v["clusters_over_network"] == pytest.approx(
-            v["clusters_seconds"] / v["network_seconds"]
-        )
-        assert v["clusters_over_leaders"] == pytest.approx(
-            v["clusters_seconds"] / v["leaders_seconds"]
-        )
+        m = row.outcome.measures
+        assert v.values == row.values and v.verdict == row.outcome.verdict
+        assert v.clusters_seconds == m["intra"].time_seconds
+        assert v.clusters_seconds == m["intra"].time_iterations * 0.5
+        assert v.leaders_seconds == m["leaders"].time_seconds
+        assert v.network_seconds == m["global"].time_seconds
+        assert v.clusters_over_network == pytest.approx(v.clusters_seconds / v.network_seconds)
+        assert v.clusters_over_leaders == pytest.approx(v.clusters_seconds / v.leaders_seconds)
     lines = compare_lines(result)
     assert lines[2].split()[0] == "latency=0" and len(lines) == 4
 
@@ -62,7 +60,7 @@ def test_unreached_times_show_as_dashes():
     s = parse_scenario({**TINY, "time": {"iterations": 3}}, "t.toml")
     result = execute(plan(s, ["clusters.latency=0"], 1, "matrix"), SerialExecutor())
     (v,) = variants(result)
-    assert v["clusters_seconds"] is None and v["clusters_over_network"] is None
+    assert v.clusters_seconds is None and v.clusters_over_network is None
     assert compare_lines(result)[2].split()[1:6] == ["-"] * 5
 
 

@@ -9,6 +9,7 @@ import pytest
 from agentsim import load_scenario, parse_scenario
 from agentsim.expect import Check, check_outcome, check_scenario, check_sweep
 from agentsim.sweep import SerialExecutor, execute, plan
+from agentsim.verdict import MeasureOutcome, Outcome
 
 ROOT = Path(__file__).resolve().parent.parent
 FILES = sorted((ROOT / "scenarios").glob("*.toml"))
@@ -16,18 +17,23 @@ PAPER = [f for f in FILES if f.stem.startswith("paper_")]
 
 
 def measured(times=(10.0, 40.0, 42.0), finals=(1e-9, 1e-8, 2e-8), verdict="consensus"):
+    """A hand-made outcome: the network's verdict and a damped oscillation on ``global``."""
     names = ("intra", "leaders", "global")
-    return {
-        "consensus": verdict == "consensus",
-        "verdict": verdict,
-        "oscillation": "damped",
-        "measures": {
-            n: {"time_seconds": t, "final": f} for n, t, f in zip(names, times, finals, strict=True)
-        },
+    measures = {
+        n: MeasureOutcome(
+            None if t is None else int(t),
+            t,
+            f,
+            verdict if n == "global" else "consensus",
+            "damped" if n == "global" else "none",
+            0,
+        )
+        for n, t, f in zip(names, times, finals, strict=True)
     }
+    return Outcome(1.0, 100, 1e-3, measures)
 
 
-def results(expect: dict, outcome: dict) -> dict[str, bool]:
+def results(expect: dict, outcome: Outcome) -> dict[str, bool]:
     return {c.key: c.ok for c in check_outcome(expect, outcome)}
 
 

@@ -1,34 +1,34 @@
-"""REPRODUCTION.md is what tools/reproduce_paper.py generates today, and says what it claims."""
+"""REPRODUCTION.md is what agentsim.reproduce generates today, and says what it claims."""
 
 from __future__ import annotations
 
 import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from agentsim import build_model, load_scenario
+from agentsim import build_model, load_scenario, reproduce
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def _tool(name: str):
+    """A tool of ``tools/`` as a module, loaded from its file (``tools`` is no package)."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "tools" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 @pytest.fixture(scope="module")
 def tool():
-    spec = importlib.util.spec_from_file_location(
-        "reproduce_paper", ROOT / "tools" / "reproduce_paper.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module  # dataclasses look their module up there
-    spec.loader.exec_module(module)
-    yield module
-    del sys.modules[spec.name]
+    return _tool("reproduce_paper")
 
 
 @pytest.fixture(scope="module")
-def generated(tool) -> str:
-    return tool.render()
+def generated() -> str:
+    return reproduce.report(ROOT / "scenarios")
 
 
 def test_committed_reproduction_report_is_current(generated):
@@ -39,7 +39,8 @@ def test_committed_reproduction_report_is_current(generated):
 
 
 def test_report_covers_every_claim_under_both_readings(generated):
-    for heading in ("## 1a.", "## 1b.", "## 1c.", "## 2."):
+    headings = ("## 1a.", "## 1b.", "## 1c.", "## 2.", "## What the two-time-scale method buys")
+    for heading in headings:
         assert generated.count(heading) == 1
     assert generated.count("**Outcome:** `delayed`: ") == 5  # 1b has two tolerances
     for word in ("reproduces", "does not reproduce"):
@@ -56,6 +57,23 @@ def test_check_mode_detects_staleness(tool, tmp_path, generated, monkeypatch):
     assert tool.main(["--out", str(stale)]) == 0
     assert stale.read_text() == generated
     assert tool.main(["--check", "--out", str(stale)]) == 0
+
+
+def test_the_tool_renders_the_scenarios_beside_it(tool, monkeypatch):
+    seen = []
+    monkeypatch.setattr(tool.reproduce, "report", lambda scenarios: seen.append(scenarios) or "")
+    assert tool.render() == "" and seen == [ROOT / "scenarios"]
+
+
+def test_the_theory_tool_prints_or_checks_the_section_iii_part(tmp_path, capsys, generated):
+    theory = _tool("reproduce_theory")
+    assert theory.main([]) == 0
+    printed = capsys.readouterr().out
+    assert printed.startswith("## Section III") and generated.endswith(printed)
+    out = tmp_path / "III.md"
+    assert theory.main(["--check", "--out", str(out)]) == 1
+    assert theory.main(["--out", str(out)]) == 0 and out.read_text() == printed
+    assert theory.main(["--check", "--out", str(out)]) == 0
 
 
 def test_the_three_large_scenarios_differ_only_in_tau_a():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import pickle
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
@@ -68,7 +69,7 @@ def test_replicate_seeds_are_derived_reproducibly_and_prefix_stable():
 def test_replicates_really_draw_different_networks_and_values():
     p = plan(tiny(), ["leaders.latency=3"], 3, "matrix")
     answers = [run_one(p.data, "tiny.toml", r.overrides, "matrix") for r in p.runs]
-    finals = {a["outcome"]["measures"]["global"]["final"] for a in answers}
+    finals = {a.outcome.measures["global"].final for a in answers}
     assert len(finals) == 3
 
 
@@ -113,7 +114,7 @@ def test_varying_the_seed_makes_it_the_runs_seed():
 def test_base_overrides_apply_to_every_run():
     p = plan(tiny(), ["leaders.latency=0,3"], 1, "matrix", overrides=["time.iterations=7"])
     answer = run_one(p.data, "tiny.toml", p.runs[1].overrides, "matrix")
-    assert answer["outcome"]["iterations"] == 7
+    assert answer.outcome.iterations == 7
 
 
 # --- running -----------------------------------------------------------------------------
@@ -123,8 +124,8 @@ def test_a_sweep_point_is_the_same_run_as_run_with_set():
     s = tiny()
     result = execute(plan(s, ["leaders.latency=0,5"], 1, "des"), SerialExecutor())
     direct = simulate(build_model(parse_scenario(TINY, overrides=["leaders.latency=5"])), "des")
-    assert result.rows[1]["values"] == {"leaders.latency": 5}
-    assert result.rows[1]["measures"] == outcome(direct)["measures"]
+    assert result.rows[1].values == {"leaders.latency": 5}
+    assert result.rows[1].outcome == outcome(direct)
 
 
 def test_outcome_holds_times_finals_and_verdicts():
@@ -132,11 +133,11 @@ def test_outcome_holds_times_finals_and_verdicts():
     o = outcome(result)
     times, finals = result.times(), result.measures.final()
     for name in MEASURES:
-        m = o["measures"][name]
-        assert m["time_iterations"] == times[name] and m["final"] == finals[name]
-        assert m["time_seconds"] == (None if times[name] is None else times[name] * 1.0)
-    assert o["consensus"] == (o["verdict"] == "consensus") == (times["global"] is not None)
-    json.dumps(o, allow_nan=False)
+        m = o.measures[name]
+        assert m.time_iterations == times[name] and m.final == finals[name]
+        assert m.time_seconds == (None if times[name] is None else times[name] * 1.0)
+    assert o.consensus == (o.verdict == "consensus") == (times["global"] is not None)
+    json.dumps(o.to_dict(), allow_nan=False)
 
 
 def _files(result, directory):
@@ -150,7 +151,8 @@ def test_serial_and_two_processes_give_byte_identical_files(tmp_path):
     with ProcessPoolExecutor(max_workers=2) as pool:
         parallel = execute(p, pool)
     assert _files(serial, tmp_path / "a") == _files(parallel, tmp_path / "b")
-    assert [row["run"] for row in parallel.rows] == list(range(8))
+    assert [row.run for row in parallel.rows] == list(range(8))
+    assert parallel.rows == serial.rows  # the typed rows came back through pickling intact
 
 
 def test_completion_order_does_not_matter(monkeypatch):
@@ -219,7 +221,7 @@ def test_fits_only_for_one_numeric_key():
     fits = one.fits()
     assert set(fits) == set(MEASURES)
     x = [0, 3, 6, 9]
-    y = [row["measures"]["leaders"]["time_iterations"] for row in one.rows]
+    y = [row.outcome.measures["leaders"].time_iterations for row in one.rows]
     assert fits["leaders"] == fit_line(x, y)
     assert json_data(one, "t")["fit"]["measures"]["leaders"] == fit_line(x, y).as_dict()
 
@@ -281,7 +283,7 @@ def test_vary_initial_values_on_a_file_using_default_low_and_high():
     p = plan(tiny(), [f"initial.values={values}"], 1, "matrix")
     assert [s.initial.values for s in _parsed_runs(p)] == [((0.0,),) * 8, ((1.0,),) * 8]
     answer = run_one(p.data, "tiny.toml", p.runs[1].overrides, "matrix")
-    assert answer["outcome"]["measures"]["global"]["final"] < 1e-12  # all agree from the start
+    assert answer.outcome.measures["global"].final < 1e-12  # all agree from the start
 
 
 def test_the_scenarios_own_overrides_come_first_in_every_run():
@@ -294,7 +296,7 @@ def test_the_scenarios_own_overrides_come_first_in_every_run():
         "seed=5",
     )
     answer = run_one(p.data, "tiny.toml", p.runs[1].overrides, "matrix")
-    assert answer["outcome"]["iterations"] == 7
+    assert answer.outcome.iterations == 7
 
 
 def test_a_conflict_in_the_file_names_the_file_not_a_key_the_user_never_wrote():
@@ -334,7 +336,24 @@ def test_run_one_keeps_every_warning_once_each(monkeypatch):
     monkeypatch.setattr(sweep, "build_model", noisy)
     p = plan(tiny(), ["leaders.latency=0"], 1, "matrix")
     answer = run_one(p.data, "tiny.toml", p.runs[0].overrides, "matrix")
-    assert answer["warnings"] == [
+    assert answer.warnings == (
         "RuntimeWarning: overflow encountered in subtract",
         "an allowed violation",
-    ]
+    )
+
+
+def test_a_failing_run_comes_back_as_data_not_raised():
+    data = {**TINY, "clusters": {**TINY["clusters"], "graph": "geometric", "max_tries": 1}}
+    bad = {**data, "clusters": {**data["clusters"], "size": 30, "radius": 0.01}}
+    answer = run_one(bad, "geo.toml", (), "matrix")
+    assert answer.outcome is None and answer.warnings == ()
+    assert isinstance(answer.error, str) and "\n" not in answer.error and answer.error
+    assert pickle.loads(pickle.dumps(answer)) == answer
+
+
+def test_an_answer_pickles_whole_and_reads_by_attribute():
+    answer = run_one(TINY, "tiny.toml", (), "matrix")
+    back = pickle.loads(pickle.dumps(answer))
+    assert back == answer and back.error is None
+    assert type(back.outcome.measures["intra"]).__name__ == "MeasureOutcome"
+    assert list(back.outcome.measures) == list(MEASURES)
