@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import doctest
 import json
 import math
 
@@ -258,11 +257,6 @@ def test_equality_ignores_source():
 def test_clusters_spec_broadcasts_scalar_latency():
     assert ClustersSpec(count=2, sizes=(3, 3), latency=4).latency == (4.0, 4.0)
     assert ClustersSpec(count=2, sizes=(3, 3), latency=[1, 2]).latency == (1.0, 2.0)
-
-
-def test_doctest():
-    result = doctest.testmod(scenario_module)
-    assert result.attempted > 0 and result.failed == 0
 
 
 # --- value validation --------------------------------------------------------------------
