@@ -3,9 +3,9 @@
 One declaration per kind, from which the rest derives: the ``graph`` choices of
 ``[clusters]`` and ``[leaders]``, their parameter keys (each applying only to
 its kinds), which parameters a ``--set clusters.graph=...`` drops, and the
-keyword arguments :mod:`agentsim.model` hands to :mod:`agentsim.topology`
+keyword arguments :mod:`agentsim.model` hands to :mod:`agentsim.network.topology`
 (through :data:`agentsim.scenario.CLUSTER_GRAPHS`).  The defaults, the most
-draws and the static leader kinds come from :mod:`agentsim.topology`, which the
+draws and the static leader kinds come from :mod:`agentsim.network.topology`, which the
 simulation core may not let import this configuration module.
 
 >>> param_names(FOLLOWER_GRAPHS)["geometric"]
@@ -23,8 +23,8 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from agentsim.keytypes import Choice, Integer, Number, Pairs
+from agentsim.network.topology import DEFAULTS, MAX_TRIES, STATIC_LEADER_GRAPHS
 from agentsim.schema import REQUIRED, Key, ListOf, PerCluster
-from agentsim.topology import DEFAULTS, MAX_TRIES, STATIC_LEADER_GRAPHS
 
 __all__ = [
     "FOLLOWER_GRAPHS",

@@ -26,9 +26,9 @@ from agentsim import graphs, scenario_rules
 from agentsim.algorithms import PARAMETERS, SELF_TERMS
 from agentsim.keytypes import Bool, Choice, Integer, Number, Raw, Text
 from agentsim.metrics import MEASURES
+from agentsim.network.weights import RULES
 from agentsim.schema import ABSENT, REQUIRED, Key, ListOf, PerCluster, Table
 from agentsim.verdict import OSCILLATIONS, STATES
-from agentsim.weights import RULES
 
 __all__ = [
     "ALGORITHM_NAMES",

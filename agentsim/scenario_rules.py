@@ -17,8 +17,8 @@ from typing import Any
 
 from agentsim import overrides
 from agentsim.errors import MISSING, ScenarioError, toml_value
+from agentsim.network.topology import max_ring_neighbors
 from agentsim.schema import Table
-from agentsim.topology import max_ring_neighbors
 from agentsim.validate import Context, is_seq, kind_of
 from agentsim.vary import Vary, parse_vary
 

@@ -61,8 +61,8 @@ import networkx as nx
 import numpy as np
 
 from agentsim.model import Model
+from agentsim.network.weights import weight_problems
 from agentsim.scheduler import iterations_text
-from agentsim.weights import weight_problems
 
 __all__ = [
     "SEPARATION",
@@ -97,7 +97,7 @@ NA = "not applicable: "
 def second_singular_value(m: np.ndarray) -> float:
     """Second largest singular value of a square matrix; 0 for size <= 1 or below the tolerance.
 
-    >>> from agentsim.weights import metropolis_weights
+    >>> from agentsim.network.weights import metropolis_weights
     >>> round(second_singular_value(metropolis_weights(nx.path_graph(3))), 12)
     0.666666666667
     >>> second_singular_value(np.full((3, 3), 1 / 3)), second_singular_value(np.ones((1, 1)))

@@ -26,9 +26,7 @@ import agentsim
 PACKAGE = Path(agentsim.__file__).resolve().parent
 
 CORE = (
-    "agentsim.network",
-    "agentsim.topology",
-    "agentsim.weights",
+    "agentsim.network",  # topology, weights and the clustered network
     "agentsim.model",
     "agentsim.scheduler",
     "agentsim.channels",

@@ -11,7 +11,7 @@ import pytest
 
 from agentsim.errors import AssumptionError, AssumptionWarning, NetworkError
 from agentsim.network import Network, build_network, check_assumptions
-from agentsim.topology import erdos_renyi_graph, geometric_graph, leader_schedule
+from agentsim.network.topology import erdos_renyi_graph, geometric_graph, leader_schedule
 
 TOL = 1e-12
 

@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 
 from agentsim import scenario as scenario_module
 from agentsim.errors import ScenarioError, toml_value
+from agentsim.network.topology import MAX_TRIES, max_ring_neighbors
 from agentsim.scenario import (
     CLUSTER_GRAPHS,
     LEADER_GRAPHS,
@@ -30,7 +31,6 @@ from agentsim.scenario import (
     load_scenario,
     parse_scenario,
 )
-from agentsim.topology import MAX_TRIES, max_ring_neighbors
 from agentsim.vary import parse_vary
 
 SRC = "case.toml"

@@ -11,9 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from agentsim import graphs, keytable, scenario_keys, topology
+from agentsim import graphs, keytable, scenario_keys
 from agentsim.errors import MISSING, ScenarioError
 from agentsim.keytypes import Bool, Choice, Integer, Number, Pairs, Text
+from agentsim.network import topology
 from agentsim.scenario import load_scenario, parse_scenario
 from agentsim.schema import (
     ABSENT,

@@ -31,7 +31,7 @@ from agentsim import build_model, load_scenario, parse_scenario, simulate
 from agentsim import theory as T
 from agentsim.cli import main
 from agentsim.errors import AssumptionWarning
-from agentsim.weights import metropolis_weights, paper_weights
+from agentsim.network.weights import metropolis_weights, paper_weights
 
 ROOT = Path(__file__).resolve().parent.parent
 SMALL = ROOT / "scenarios" / "paper_small.toml"

@@ -1,4 +1,4 @@
-"""Tests of agentsim.topology: follower graphs, leader graphs and leader schedules."""
+"""Tests of agentsim.network.topology: follower graphs, leader graphs and leader schedules."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agentsim.errors import NetworkError
-from agentsim.topology import (
+from agentsim.network.topology import (
     LeaderSchedule,
     complete_graph,
     edges_graph,

@@ -1,4 +1,4 @@
-"""Tests of agentsim.weights: the Metropolis and paper rules and the Assumption 1-2 checks."""
+"""Tests of agentsim.network.weights: the Metropolis and paper rules, the Assumption 1-2 checks."""
 
 from __future__ import annotations
 
@@ -9,8 +9,13 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agentsim.errors import NetworkError
-from agentsim.topology import max_ring_neighbors, ring_graph, star_graph
-from agentsim.weights import metropolis_weights, paper_weights, weight_matrix, weight_problems
+from agentsim.network.topology import max_ring_neighbors, ring_graph, star_graph
+from agentsim.network.weights import (
+    metropolis_weights,
+    paper_weights,
+    weight_matrix,
+    weight_problems,
+)
 
 TOL = 1e-12
 

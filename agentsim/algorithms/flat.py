@@ -23,7 +23,7 @@ import numpy as np
 
 from agentsim.algorithms.terms import LinearUpdate, MessageTerm, SelfTerm, sparse
 from agentsim.algorithms.two_time_scale import channel_name, cluster_channels
-from agentsim.weights import edge_weights
+from agentsim.network.weights import edge_weights
 
 if TYPE_CHECKING:
     from agentsim.engines.base import Delays

@@ -20,8 +20,8 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
 from agentsim.errors import AssumptionError, AssumptionWarning, NetworkError, toml_value
-from agentsim.topology import LeaderSchedule, follower_graph, leader_schedule
-from agentsim.weights import RULES, edge_weights, weight_problems
+from agentsim.network.topology import LeaderSchedule, follower_graph, leader_schedule
+from agentsim.network.weights import RULES, edge_weights, weight_problems
 
 __all__ = ["Network", "build_network", "check_assumptions"]
 
@@ -177,8 +177,8 @@ def build_network(
 
     Follower graphs are drawn cluster by cluster, then the leader graphs, all
     from ``rng``.  ``follower_params`` and ``leader_params`` are passed to
-    :func:`~agentsim.topology.follower_graph` and
-    :func:`~agentsim.topology.leader_schedule`; ``follower_params["edges"]``,
+    :func:`~agentsim.network.topology.follower_graph` and
+    :func:`~agentsim.network.topology.leader_schedule`; ``follower_params["edges"]``,
     if present, holds one edge list per cluster.
 
     Raises
