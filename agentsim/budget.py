@@ -24,10 +24,10 @@ import warnings
 from collections import Counter
 from dataclasses import dataclass
 
+from agentsim.delays import delay_iterations
+from agentsim.delays import iterations_text as _count
 from agentsim.errors import HorizonWarning, ResourceError, check_choice, toml_value
 from agentsim.scenario import Scenario
-from agentsim.scheduler import delay_iterations
-from agentsim.scheduler import iterations_text as _count
 
 __all__ = [
     "ENGINES",

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from agentsim import __version__, cli_batch, theory
+from agentsim.delays import iterations_text
 from agentsim.engines import ENGINES, Result, simulate
 from agentsim.errors import AgentsimError, AgentsimWarning, Terminated, toml_value
 from agentsim.listing import LIMIT, per_cluster
@@ -32,7 +33,6 @@ from agentsim.model import Model, build_model
 from agentsim.output import RUN_FILES, write_outputs
 from agentsim.progress import Progress, print_above
 from agentsim.scenario import Scenario, load_scenario
-from agentsim.scheduler import iterations_text
 from agentsim.sinks import Sinks
 from agentsim.transaction import Outputs, preflight
 

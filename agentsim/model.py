@@ -18,10 +18,10 @@ import numpy as np
 
 from agentsim.algorithms import Algorithm, Flat, TwoTimeScale
 from agentsim.budget import check_scenario
+from agentsim.delays import delay_iterations
 from agentsim.errors import NetworkError
 from agentsim.network import Network, build_network, check_assumptions
 from agentsim.scenario import CLUSTER_GRAPHS, LEADER_GRAPHS, AlgorithmSpec, Scenario
-from agentsim.scheduler import delay_iterations
 
 __all__ = ["Model", "build_model"]
 

@@ -60,9 +60,9 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 
+from agentsim.delays import iterations_text
 from agentsim.model import Model
 from agentsim.network.weights import weight_problems
-from agentsim.scheduler import iterations_text
 
 __all__ = [
     "SEPARATION",

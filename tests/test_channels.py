@@ -1,4 +1,4 @@
-"""Tests of agentsim.channels: inbox layout, delivery timing, counters and freshness."""
+"""Tests of agentsim.engines.des.channels: inbox layout, delivery timing, counters and freshness."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 import simpy
 
-from agentsim.channels import NEVER, Channel, Inboxes, Message
-from agentsim.scheduler import Delivery
+from agentsim.engines.des.channels import NEVER, Channel, Inboxes, Message
+from agentsim.engines.des.scheduler import Delivery
 
 INITIAL = np.array([[0.0, 0.5], [10.0, 11.0], [20.0, 21.0], [30.0, 31.0]])
 SENDERS = [[1, 2], [0], [], [0, 1, 2]]

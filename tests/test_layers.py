@@ -28,10 +28,8 @@ PACKAGE = Path(agentsim.__file__).resolve().parent
 CORE = (
     "agentsim.network",  # topology, weights and the clustered network
     "agentsim.model",
-    "agentsim.scheduler",
-    "agentsim.channels",
-    "agentsim.agents",
-    "agentsim.engines",
+    "agentsim.delays",
+    "agentsim.engines",  # base, matrix, and des/: its scheduler, channels and agents
     "agentsim.algorithms",
     "agentsim.metrics",
     "agentsim.result",
@@ -194,11 +192,11 @@ def test_the_check_finds_a_new_violation_however_indirect():
 
 
 def test_imports_are_read_wherever_they_are():
-    assert "agentsim.engines.base" in GRAPH["agentsim.engines.des"]
+    assert "agentsim.engines.base" in GRAPH["agentsim.engines.des.engine"]
     assert "agentsim.engines.des" in GRAPH["agentsim.engines"]  # from agentsim.engines import des
     assert "agentsim.rerun_output" in GRAPH["agentsim.cli"]  # inside a function
     assert "agentsim.scenario" in GRAPH["agentsim.rerun_output.text"]  # under TYPE_CHECKING
-    assert "agentsim.engines.base" in ON_IMPORT["agentsim.engines.des"]
+    assert "agentsim.engines.base" in ON_IMPORT["agentsim.engines.des.engine"]
     assert "agentsim.rerun_output" not in ON_IMPORT["agentsim.cli"]
     assert "agentsim.scenario" not in ON_IMPORT["agentsim.rerun_output.text"]
 
@@ -234,6 +232,9 @@ def _cyclic(graph: dict[str, set[str]], modules: set[str]) -> list[str]:
 def test_the_core_has_no_import_cycle():
     core = {m for m in ON_IMPORT if _within(m, CORE)}
     assert not _cyclic(ON_IMPORT, core), "import cycles in the core"
+    # nor under TYPE_CHECKING: the algorithms name Delays (agentsim.delays) and a
+    # ModelView, not engines.base.Delays and model.Model, which import them back
+    assert not _cyclic(GRAPH, core), "import cycles in the core, counting annotations"
     fake = {m: set(imports) for m, imports in ON_IMPORT.items()}
     fake["agentsim.metrics"].add("agentsim.sinks")
     assert _cyclic(fake, core) == ["agentsim.metrics", "agentsim.result", "agentsim.sinks"]

@@ -1,4 +1,4 @@
-"""Tests of agentsim.scheduler: latency to delay, and the send/deliver/update phases."""
+"""Tests of agentsim.engines.des.scheduler: latency to delay, and the send/deliver/update phases."""
 
 from __future__ import annotations
 
@@ -9,8 +9,9 @@ import simpy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agentsim import scheduler as scheduler_module
-from agentsim.scheduler import Delivery, Scheduler, delay_iterations
+from agentsim import delays as delays_module
+from agentsim.delays import delay_iterations
+from agentsim.engines.des.scheduler import Delivery, Scheduler
 
 # delay_iterations
 
@@ -231,7 +232,7 @@ def test_a_ratio_beyond_the_float_range_is_the_exact_ceiling(latency, dt):
     exact = Fraction(latency) / Fraction(dt)
     # The ceiling, or a whole number within the relative EXACT of the ratio (as below the range).
     assert type(d) is int
-    assert d == math.ceil(exact) or abs(exact - d) <= Fraction(scheduler_module.EXACT) * d
+    assert d == math.ceil(exact) or abs(exact - d) <= Fraction(delays_module.EXACT) * d
     assert d > 2**1024  # past any float
 
 
@@ -242,6 +243,6 @@ def test_an_exact_multiple_beyond_the_float_range_maps_exactly():
 
 
 def test_iterations_text_is_exact_up_to_15_digits_then_short():
-    assert scheduler_module.iterations_text(10**15 - 1) == "999999999999999"
-    assert scheduler_module.iterations_text(10**15) == "~1.00e+15"
-    assert scheduler_module.iterations_text(987 * 10**600) == "~9.87e+602"
+    assert delays_module.iterations_text(10**15 - 1) == "999999999999999"
+    assert delays_module.iterations_text(10**15) == "~1.00e+15"
+    assert delays_module.iterations_text(987 * 10**600) == "~9.87e+602"

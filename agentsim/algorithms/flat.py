@@ -21,13 +21,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from agentsim.algorithms.terms import LinearUpdate, MessageTerm, SelfTerm, sparse
+from agentsim.algorithms.terms import LinearUpdate, MessageTerm, ModelView, SelfTerm, sparse
 from agentsim.algorithms.two_time_scale import channel_name, cluster_channels
 from agentsim.network.weights import edge_weights
 
 if TYPE_CHECKING:
-    from agentsim.engines.base import Delays
-    from agentsim.model import Model
+    from agentsim.delays import Delays
 
 __all__ = ["Flat"]
 
@@ -56,7 +55,7 @@ class Flat:
             "(consensus over the whole graph, Metropolis weights, fresh self term)"
         )
 
-    def update(self, model: Model, delays: Delays) -> LinearUpdate:
+    def update(self, model: ModelView, delays: Delays) -> LinearUpdate:
         """The terms of the flat update for ``model``, with the engine's (capped) ``delays``."""
         net = model.network
         n, alpha = net.n_agents, self.alpha

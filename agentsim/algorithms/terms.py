@@ -22,11 +22,38 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 import scipy.sparse as sp
 
-__all__ = ["LinearUpdate", "MessageTerm", "Rows", "SelfTerm", "same_schedule", "sparse"]
+if TYPE_CHECKING:
+    from agentsim.network import Network
+
+__all__ = [
+    "LinearUpdate",
+    "MessageTerm",
+    "ModelView",
+    "Rows",
+    "SelfTerm",
+    "same_schedule",
+    "sparse",
+]
+
+
+class ModelView(Protocol):
+    """What an algorithm reads of the model it runs in: the network and the latencies.
+
+    :class:`agentsim.model.Model` is one; naming it here instead keeps the
+    algorithms free of the model module, which imports them.
+    """
+
+    @property
+    def network(self) -> Network: ...
+    @property
+    def cluster_latency(self) -> tuple[float, ...]: ...
+    @property
+    def leader_latency(self) -> float: ...
 
 
 def sparse(rows, cols, values, n: int, m: int | None = None) -> sp.csr_array:

@@ -17,19 +17,18 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from agentsim.algorithms.terms import LinearUpdate, MessageTerm, SelfTerm, sparse
+from agentsim.algorithms.terms import LinearUpdate, MessageTerm, ModelView, SelfTerm, sparse
 from agentsim.errors import toml_value
 
 if TYPE_CHECKING:
-    from agentsim.engines.base import Delays
-    from agentsim.model import Model
+    from agentsim.delays import Delays
 
 __all__ = ["SELF_TERMS", "TwoTimeScale", "cluster_channels"]
 
 SELF_TERMS = ("delayed", "fresh")
 
 
-def cluster_channels(model: Model) -> dict[float, list[int]]:
+def cluster_channels(model: ModelView) -> dict[float, list[int]]:
     """The clusters of each distinct ``tau_a`` (seconds): they share one channel."""
     out: dict[float, list[int]] = {}
     for a, latency in enumerate(model.cluster_latency):
@@ -80,7 +79,7 @@ class TwoTimeScale:
             f"self term {toml_value(self.self_term)}"
         )
 
-    def update(self, model: Model, delays: Delays) -> LinearUpdate:
+    def update(self, model: ModelView, delays: Delays) -> LinearUpdate:
         """The terms of Eq. (1)-(2) for ``model``, with the engine's (capped) ``delays``."""
         net = model.network
         n, gamma, beta = net.n_agents, self.gamma, self.beta

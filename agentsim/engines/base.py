@@ -1,4 +1,4 @@
-"""What both engines share: the delays they use and recording a run as it goes.
+"""What both engines share: the delays they use (:func:`usable_delays`) and recording a run.
 
 The finished run, :class:`~agentsim.result.Result`, lives in :mod:`agentsim.result`
 (re-exported here for older imports).
@@ -7,50 +7,20 @@ The finished run, :class:`~agentsim.result.Result`, lives in :mod:`agentsim.resu
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
+from agentsim.delays import Delays
 from agentsim.metrics import Measures
 from agentsim.model import Model
 from agentsim.result import Result
 from agentsim.sinks import Sink
 
-__all__ = ["Delays", "Recorder", "Result", "usable_delays"]
-
-
-@dataclass(frozen=True)
-class Delays:
-    """The delays an engine simulates, in iterations, each capped at the run's ``iterations``.
-
-    With updates ``k = 0 .. iterations - 1``, a term ``x(k - d)`` with
-    ``d >= iterations`` always reads ``t <= -1``, the initial value, and so
-    does ``x(k - iterations)``: capping changes no state, and no buffer needs
-    more than ``iterations + 1`` slots however long the latency.  The model
-    keeps the true delays (:attr:`~agentsim.model.Model.leader_delay`, ...).
-
-    Attributes
-    ----------
-    cluster, cluster_self : tuple of int
-        ``min(d_a, iterations)`` and ``min(s_a, iterations)`` of each cluster.
-    leader, leader_self : int
-        ``min(d_C, iterations)`` and ``min(s_C, iterations)``.
-    ring : int
-        States a history ring keeps: the longest capped delay + 1.
-    """
-
-    cluster: tuple[int, ...]
-    cluster_self: tuple[int, ...]
-    leader: int
-    leader_self: int
-
-    @property
-    def ring(self) -> int:
-        return max((*self.cluster, self.leader)) + 1
+__all__ = ["Recorder", "Result", "usable_delays"]
 
 
 def usable_delays(model: Model) -> Delays:
-    """``model``'s delays capped at its horizon (see :class:`Delays`)."""
+    """``model``'s delays capped at its horizon (see :class:`~agentsim.delays.Delays`)."""
     cap = model.iterations
     return Delays(
         cluster=tuple(min(d, cap) for d in model.cluster_delay),

@@ -1,4 +1,4 @@
-"""The scheduler: latency in seconds becomes delay in iterations, and iterations become phases.
+"""The scheduler: iterations become phases (latency to delay is :mod:`agentsim.delays`).
 
 The SimPy clock of the event engine counts **iterations**: iteration ``k``
 happens at simulated time ``t_k = k * dt`` seconds, and ``env.now == k``.
@@ -13,65 +13,21 @@ and the discrete iteration model"):
    (deliveries are :data:`simpy.events.URGENT` events, so a zero-latency
    message sent in phase 1 is delivered before phase 3);
 3. **update**: ``x(k+1)`` is computed for every agent from its own history and
-   what it has received (the engine's update step, see :mod:`agentsim.agents`).
+   what it has received (the engine's update step, see :mod:`agentsim.engines.des.agents`).
 
 Then the scheduler reports ``x(k+1)`` to its observer and moves to ``k + 1``.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
-from fractions import Fraction
 
 import simpy
 from simpy.events import URGENT
 
-__all__ = ["Delivery", "Scheduler", "delay_iterations", "iterations_text"]
+from agentsim.delays import delay_iterations
 
-#: Relative tolerance within which ``latency / dt`` counts as a whole number.
-EXACT = 1e-9
-
-
-def delay_iterations(latency: float, dt: float) -> int:
-    """Iterations ``d`` after which a message of ``latency`` seconds is usable.
-
-    ``d = ceil(latency / dt)``, except that a ratio within a relative ``1e-9``
-    of a whole number is that number, so exact multiples map exactly even
-    when floating point says otherwise.
-
-    >>> delay_iterations(10.0, 1.0), delay_iterations(0.3, 0.1), delay_iterations(2.5, 1.0)
-    (10, 3, 3)
-    >>> delay_iterations(0.0, 0.5), delay_iterations(1e308, 1e-3) > 10**310
-    (0, True)
-    """
-    if not (latency >= 0 and math.isfinite(latency)):
-        raise ValueError(f"latency must be finite and >= 0 seconds, got {latency!r}")
-    if not (dt > 0 and math.isfinite(dt)):
-        raise ValueError(f"dt must be finite and > 0 seconds, got {dt!r}")
-    ratio = latency / dt
-    exact = EXACT
-    if math.isinf(ratio):
-        ratio, exact = Fraction(latency) / Fraction(dt), Fraction(EXACT)
-    whole = round(ratio)
-    if abs(ratio - whole) <= exact * max(1, whole):
-        return int(whole)
-    return math.ceil(ratio)
-
-
-def iterations_text(n: int) -> str:
-    """A count of iterations for messages: exact up to 15 digits, else ``~1.23e+45``.
-
-    Delays can be ints far beyond the float range (:func:`delay_iterations`),
-    which ``f"{n:g}"`` cannot format and ``str`` spells out in hundreds of digits.
-
-    >>> iterations_text(1000), iterations_text(10**15), iterations_text(123 * 10**400)
-    ('1000', '~1.00e+15', '~1.23e+402')
-    """
-    digits = str(n)
-    if len(digits) <= 15:
-        return digits
-    return f"~{digits[0]}.{digits[1:3]}e+{len(digits) - 1}"
+__all__ = ["Delivery", "Scheduler"]
 
 
 class Delivery(simpy.events.Event):
@@ -129,7 +85,7 @@ class Scheduler:
         self.process = env.process(self._drive())
 
     def delay(self, latency: float) -> int:
-        """Iterations of delay for ``latency`` seconds (:func:`delay_iterations`)."""
+        """Iterations of delay for ``latency`` s (:func:`~agentsim.delays.delay_iterations`)."""
         return delay_iterations(latency, self.dt)
 
     def seconds(self, k: float) -> float:

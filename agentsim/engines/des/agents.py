@@ -1,7 +1,7 @@
 """Agents and their update rules.
 
 Every follower and leader is an :class:`Agent`: a SimPy process that, at each
-iteration ``k``, sends its state ``x(k)`` as one :class:`~agentsim.channels.Message`
+iteration ``k``, sends its state ``x(k)`` as one :class:`~agentsim.engines.des.channels.Message`
 on each of its channels.  An agent's state exists for the others only as the
 messages delivered into their inboxes.
 
@@ -30,8 +30,8 @@ import numpy as np
 import scipy.sparse as sp
 
 from agentsim.algorithms.terms import LinearUpdate, Rows, same_schedule, sparse
-from agentsim.channels import Channel, Inboxes, Message
-from agentsim.scheduler import Scheduler
+from agentsim.engines.des.channels import Channel, Inboxes, Message
+from agentsim.engines.des.scheduler import Scheduler
 
 __all__ = ["Agent", "Rule"]
 
@@ -46,7 +46,7 @@ class Agent:
     role : str
         ``"follower"`` or ``"leader"``.
     scheduler : Scheduler
-        Its :attr:`~agentsim.scheduler.Scheduler.sending` event wakes the agent.
+        Its :attr:`~agentsim.engines.des.scheduler.Scheduler.sending` event wakes the agent.
     history : numpy.ndarray, shape (H, N, dim)
         The ring of states; the agent reads its own column only.
     channels : sequence of Channel

@@ -4,7 +4,7 @@ A :class:`Message` is what an agent sends: who, at which iteration, which
 state.  A :class:`Channel` is a medium with one latency in seconds (a
 cluster's links, or the leaders' links); it carries each message from its
 sender to that sender's fixed set of receivers.  Messages due at the same
-iteration are delivered together, by one :class:`~agentsim.scheduler.Delivery`
+iteration are delivered together, by one :class:`~agentsim.engines.des.scheduler.Delivery`
 event per channel and arrival iteration, not one event per message.
 
 Delivery writes into :class:`Inboxes`: for every link ``sender -> receiver``,
@@ -21,7 +21,7 @@ from typing import NamedTuple
 import numpy as np
 import simpy
 
-from agentsim.scheduler import Delivery
+from agentsim.engines.des.scheduler import Delivery
 
 __all__ = ["Channel", "Inboxes", "Message"]
 
@@ -40,7 +40,7 @@ class Message(NamedTuple):
         Iteration at which it was sent (simulated time ``sent * dt`` seconds).
     state : numpy.ndarray, shape (dim,)
         The sender's state ``x(sent)``; must not change until the message is
-        delivered (see :mod:`agentsim.agents` for why a view is safe there).
+        delivered (see :mod:`agentsim.engines.des.agents` for why a view is safe there).
     """
 
     sender: int
@@ -112,7 +112,7 @@ class Channel:
     Parameters
     ----------
     env : simpy.Environment
-        Whose clock counts iterations (see :mod:`agentsim.scheduler`).
+        Whose clock counts iterations (see :mod:`agentsim.engines.des.scheduler`).
     name : str
         For messages and output, e.g. ``"cluster 2"`` or ``"leaders"``.
     latency : float

@@ -1,11 +1,11 @@
 """The event engine: one SimPy process per agent, explicit messages over latency channels.
 
-Every follower and leader is an :class:`~agentsim.agents.Agent` process that
+Every follower and leader is an :class:`~agentsim.engines.des.agents.Agent` process that
 sends its state every iteration; the update phase applies the model's
-algorithm to every agent's own inbox and history (:class:`~agentsim.agents.Rule`).
+algorithm to every agent's own inbox and history (:class:`~agentsim.engines.des.agents.Rule`).
 Everything is derived from the algorithm's terms
 (:class:`~agentsim.algorithms.terms.LinearUpdate`): one
-:class:`~agentsim.channels.Channel` per message term's channel (the
+:class:`~agentsim.engines.des.channels.Channel` per message term's channel (the
 intra-cluster links of the clusters that share one ``tau_a``, so a delivery
 event serves all of them; the leader links, with latency ``tau``), whose
 routes are the term's links, and the inbox layout.
@@ -20,12 +20,12 @@ from __future__ import annotations
 import numpy as np
 import simpy
 
-from agentsim.agents import Agent, Rule
-from agentsim.channels import Channel, Inboxes
 from agentsim.engines.base import Recorder, usable_delays
+from agentsim.engines.des.agents import Agent, Rule
+from agentsim.engines.des.channels import Channel, Inboxes
+from agentsim.engines.des.scheduler import Scheduler
 from agentsim.model import Model
 from agentsim.result import Result
-from agentsim.scheduler import Scheduler
 from agentsim.sinks import Sink
 
 __all__ = ["run"]

@@ -1,0 +1,11 @@
+"""The event engine (``des``): every agent a SimPy process, every state a delivered message.
+
+- :mod:`~agentsim.engines.des.engine`: :func:`run`, which wires one model into processes.
+- :mod:`~agentsim.engines.des.scheduler`: iterations as send, deliver and update phases.
+- :mod:`~agentsim.engines.des.channels`: messages, latency channels and inboxes.
+- :mod:`~agentsim.engines.des.agents`: the follower and leader processes and their update rules.
+"""
+
+from agentsim.engines.des.engine import run
+
+__all__ = ["run"]
