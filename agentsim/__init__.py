@@ -8,11 +8,12 @@ over clustered networks with communication delays.
 (201, 6, 1)
 """
 
+from agentsim.config.build import build_model
+from agentsim.config.scenario import Scenario, load_scenario, parse_scenario
 from agentsim.engines import ENGINES, simulate
 from agentsim.errors import AgentsimError
-from agentsim.model import Model, build_model
+from agentsim.model import Model
 from agentsim.result import Result
-from agentsim.scenario import Scenario, load_scenario, parse_scenario
 
 __version__ = "0.1.0"
 

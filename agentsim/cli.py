@@ -24,15 +24,16 @@ from pathlib import Path
 from typing import NoReturn
 
 from agentsim import __version__, cli_batch, theory
+from agentsim.config.build import build_model
+from agentsim.config.scenario import Scenario, load_scenario
 from agentsim.delays import iterations_text
 from agentsim.engines import ENGINES, Result, simulate
 from agentsim.errors import AgentsimError, AgentsimWarning, Terminated, toml_value
 from agentsim.listing import LIMIT, per_cluster
 from agentsim.metrics import MEASURES
-from agentsim.model import Model, build_model
+from agentsim.model import Model
 from agentsim.output import RUN_FILES, write_outputs
 from agentsim.progress import Progress, print_above
-from agentsim.scenario import Scenario, load_scenario
 from agentsim.sinks import Sinks
 from agentsim.transaction import Outputs, preflight
 

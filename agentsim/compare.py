@@ -20,9 +20,9 @@ import os
 from dataclasses import dataclass
 from typing import Any
 
+from agentsim.config.build import build_model
+from agentsim.config.scenario import parse_scenario
 from agentsim.engines import simulate
-from agentsim.model import build_model
-from agentsim.scenario import parse_scenario
 from agentsim.sweep import Plan, SweepResult, make_row, outcome, ratio
 from agentsim.sweep_output import format_value, table
 from agentsim.transaction import Outputs

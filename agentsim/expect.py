@@ -29,8 +29,8 @@ from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import Any
 
+from agentsim.config.scenario import SWEEP_EXPECT, Scenario
 from agentsim.errors import AgentsimWarning, SweepError
-from agentsim.scenario import SWEEP_EXPECT, Scenario
 from agentsim.sweep import SerialExecutor, SweepResult, execute, plan, run_one
 from agentsim.verdict import Outcome
 

@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 
 from agentsim import bounds
+from agentsim.config.scenario import Scenario
 from agentsim.metrics import MEASURES
 from agentsim.result import Result
-from agentsim.scenario import Scenario
 from agentsim.transaction import Outputs, Writer, write_files
 
 __all__ = [

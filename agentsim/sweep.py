@@ -36,6 +36,9 @@ from typing import Any
 
 import numpy as np
 
+from agentsim.config.build import build_model
+from agentsim.config.scenario import Scenario, check_vary, parse_scenario
+from agentsim.config.vary import Vary, parse_vary, product
 from agentsim.engines import ENGINES, simulate
 from agentsim.errors import (
     MISSING,
@@ -46,10 +49,7 @@ from agentsim.errors import (
     check_choice,
 )
 from agentsim.metrics import MEASURES
-from agentsim.model import build_model
 from agentsim.result import Result
-from agentsim.scenario import Scenario, check_vary, parse_scenario
-from agentsim.vary import Vary, parse_vary, product
 from agentsim.verdict import Outcome, judge_run
 
 __all__ = [

@@ -1,4 +1,4 @@
-"""Tests of agentsim.budget: delays beyond the horizon, and the memory a run would need."""
+"""Tests of agentsim.config.budget: delays beyond the horizon, and the memory a run would need."""
 
 from __future__ import annotations
 
@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agentsim import budget, build_model, load_scenario, parse_scenario, simulate
+from agentsim import build_model, load_scenario, parse_scenario, simulate
+from agentsim.config import budget
 from agentsim.errors import AgentsimWarning, HorizonWarning, ResourceError
 
 SMALL = Path(__file__).resolve().parent.parent / "scenarios" / "paper_small.toml"
@@ -33,12 +34,12 @@ def memory(monkeypatch):
 @pytest.fixture
 def no_drawing(monkeypatch):
     """Fail if anything tries to draw the network."""
-    import agentsim.model
+    import agentsim.config.build
 
     def forbidden(*args, **kwargs):
         raise AssertionError("the network was drawn")
 
-    monkeypatch.setattr(agentsim.model, "build_network", forbidden)
+    monkeypatch.setattr(agentsim.config.build, "build_network", forbidden)
 
 
 # The estimate

@@ -13,10 +13,10 @@ import pytest
 
 from agentsim import output
 from agentsim.cli import main
+from agentsim.config.build import build_model
+from agentsim.config.scenario import load_scenario
 from agentsim.engines import simulate
-from agentsim.model import build_model
 from agentsim.progress import Progress
-from agentsim.scenario import load_scenario
 from agentsim.sinks import Sinks
 
 ROOT = Path(__file__).resolve().parent.parent

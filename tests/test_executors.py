@@ -14,6 +14,7 @@ from conftest import one_line_error
 
 from agentsim import executors
 from agentsim.cli import main
+from agentsim.config.scenario import parse_scenario
 from agentsim.errors import ExecutorError
 from agentsim.executors import (
     ExclusiveExecutor,
@@ -24,7 +25,6 @@ from agentsim.executors import (
     open_executor,
     parse_executor,
 )
-from agentsim.scenario import parse_scenario
 from agentsim.sweep import SerialExecutor, execute, plan
 
 # Random follower graphs under the paper's weights break Assumption 1 differently in every

@@ -38,19 +38,10 @@ CORE = (
 """The simulation core; a name stands for the module or the package and all it holds."""
 
 FORBIDDEN = {
-    "configuration parsing": (
-        "agentsim.scenario",
-        "agentsim.validate",
-        "agentsim.overrides",
-        "agentsim.vary",
-        # the declarative scenario schema: keys, key types, rules, the README's key table
-        "agentsim.schema",
-        "agentsim.keytypes",
-        "agentsim.scenario_keys",
-        "agentsim.scenario_rules",
-        "agentsim.keytable",
-        "agentsim.graphs",  # the graph kinds' parameters as schema keys
-    ),
+    # scenario files, the declarative schema (keys, key types, rules, the README's key
+    # table, the graph kinds' parameters), validation, --set and --vary, the memory
+    # budget and build_model (Scenario -> Model)
+    "configuration": ("agentsim.config",),
     "batch runs": (
         "agentsim.sweep",
         "agentsim.executors",
@@ -72,17 +63,13 @@ SUPPORT = (
     "agentsim",  # the package: its public API, imports everything
     "agentsim.errors",
     "agentsim.listing",
-    "agentsim.budget",
     "agentsim.theory",
     "agentsim.bounds",
     "agentsim.verdict",
 )
 """Neither core nor forbidden: helpers the core may import, if they keep to the contract."""
 
-ALLOWED = {
-    ("agentsim.model", "agentsim.scenario"): "build_model(scenario) reads a parsed Scenario",
-    ("agentsim.model", "agentsim.budget"): "build_model checks the Scenario's memory estimate",
-}
+ALLOWED: dict[tuple[str, str], str] = {}
 """Known violations, each a direct import ``(module, imported)`` with its reason.
 
 They are ignored, and only they: any other path from the core to a forbidden
@@ -188,17 +175,22 @@ def test_the_check_finds_a_new_violation_however_indirect():
     graph["agentsim.metrics"].add("agentsim.listing")
     graph["agentsim.listing"] = {"agentsim.cli"}
     assert ["agentsim.metrics", "agentsim.listing", "agentsim.cli"] in forbidden_chains(graph)
-    assert forbidden_chains(GRAPH, allowed={})  # without the allowlist, model.py is caught
+    graph = {module: set(imports) for module, imports in GRAPH.items()}
+    graph["agentsim.model"].add("agentsim.config.scenario")  # as before build_model moved
+    assert ["agentsim.model", "agentsim.config.scenario"] in forbidden_chains(graph)
+    assert ["agentsim.engines", "agentsim.model", "agentsim.config.scenario"] in forbidden_chains(
+        graph
+    )
 
 
 def test_imports_are_read_wherever_they_are():
     assert "agentsim.engines.base" in GRAPH["agentsim.engines.des.engine"]
     assert "agentsim.engines.des" in GRAPH["agentsim.engines"]  # from agentsim.engines import des
     assert "agentsim.rerun_output" in GRAPH["agentsim.cli"]  # inside a function
-    assert "agentsim.scenario" in GRAPH["agentsim.rerun_output.text"]  # under TYPE_CHECKING
+    assert "agentsim.config.scenario" in GRAPH["agentsim.rerun_output.text"]  # under TYPE_CHECKING
     assert "agentsim.engines.base" in ON_IMPORT["agentsim.engines.des.engine"]
     assert "agentsim.rerun_output" not in ON_IMPORT["agentsim.cli"]
-    assert "agentsim.scenario" not in ON_IMPORT["agentsim.rerun_output.text"]
+    assert "agentsim.config.scenario" not in ON_IMPORT["agentsim.rerun_output.text"]
 
 
 def test_every_allowed_violation_still_exists():

@@ -1,4 +1,4 @@
-"""Tests of agentsim.scenario: loading, validation, overrides and round trips."""
+"""Tests of agentsim.config.scenario: loading, validation, overrides and round trips."""
 
 from __future__ import annotations
 
@@ -11,10 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agentsim import scenario as scenario_module
-from agentsim.errors import ScenarioError, toml_value
-from agentsim.network.topology import MAX_TRIES, max_ring_neighbors
-from agentsim.scenario import (
+from agentsim.config import scenario as scenario_module
+from agentsim.config.scenario import (
     CLUSTER_GRAPHS,
     LEADER_GRAPHS,
     AlgorithmSpec,
@@ -31,7 +29,9 @@ from agentsim.scenario import (
     load_scenario,
     parse_scenario,
 )
-from agentsim.vary import parse_vary
+from agentsim.config.vary import parse_vary
+from agentsim.errors import ScenarioError, toml_value
+from agentsim.network.topology import MAX_TRIES, max_ring_neighbors
 
 SRC = "case.toml"
 BASE = {"name": "t", "clusters": {"count": 3, "size": 4}}

@@ -11,12 +11,10 @@ from pathlib import Path
 
 import pytest
 
-from agentsim import graphs, keytable, scenario_keys
-from agentsim.errors import MISSING, ScenarioError
-from agentsim.keytypes import Bool, Choice, Integer, Number, Pairs, Text
-from agentsim.network import topology
-from agentsim.scenario import load_scenario, parse_scenario
-from agentsim.schema import (
+from agentsim.config import graphs, keytable, scenario_keys
+from agentsim.config.keytypes import Bool, Choice, Integer, Number, Pairs, Text
+from agentsim.config.scenario import load_scenario, parse_scenario
+from agentsim.config.schema import (
     ABSENT,
     REQUIRED,
     ArrayOf,
@@ -27,7 +25,9 @@ from agentsim.schema import (
     Table,
     exactly_one,
 )
-from agentsim.validate import Context
+from agentsim.config.validate import Context
+from agentsim.errors import MISSING, ScenarioError
+from agentsim.network import topology
 
 ROOT = Path(__file__).resolve().parent.parent
 CTX = Context("case.toml", frozenset())

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
+from agentsim.config.vary import MAX_VALUES, parse_spec, parse_vary, product
 from agentsim.errors import ScenarioError
-from agentsim.vary import MAX_VALUES, parse_spec, parse_vary, product
 
 
 def values(spec: str) -> list:

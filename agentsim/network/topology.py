@@ -43,7 +43,7 @@ STATIC_LEADER_GRAPHS = ("path", "ring", "complete", "star")
 MAX_TRIES = 10_000
 
 #: The default of each graph parameter, the one place it is written: the builders
-#: below take them, and the scenario schema's graph registry (:mod:`agentsim.graphs`)
+#: below take them, and the scenario schema's graph registry (:mod:`agentsim.config.graphs`)
 #: declares its keys' defaults from them.  A follower graph's ``p`` has none.
 DEFAULTS = {"neighbors": 2, "radius": 0.3, "p": 0.5, "period": 1, "max_tries": 100}
 

@@ -20,7 +20,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from agentsim.scenario import Scenario, load_scenario
+from agentsim.config.scenario import Scenario, load_scenario
 from agentsim.sweep import Row, SerialExecutor, SweepResult, execute, plan, ratio
 
 __all__ = [

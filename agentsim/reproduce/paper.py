@@ -11,6 +11,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable, Sequence
 
+from agentsim.config.scenario import Scenario
 from agentsim.reproduce.claims import (
     AROUND,
     INDISTINCT,
@@ -31,7 +32,6 @@ from agentsim.reproduce.claims import (
     sooner,
 )
 from agentsim.reproduce.render import fmt, slope, spread
-from agentsim.scenario import Scenario
 from agentsim.sweep import Row, fit_line, ratio
 
 __all__ = ["CLAIMS", "HEADER", "network", "times_row"]

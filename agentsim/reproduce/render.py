@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from agentsim.config.scenario import Scenario
 from agentsim.reproduce.claims import (
     READINGS,
     Check,
@@ -22,7 +23,6 @@ from agentsim.reproduce.claims import (
     Text,
     evaluate,
 )
-from agentsim.scenario import Scenario
 from agentsim.sweep_output import table
 
 __all__ = [

@@ -14,9 +14,9 @@ import numpy as np
 
 from agentsim import bounds as B
 from agentsim import theory as T
+from agentsim.config.build import build_model
+from agentsim.config.scenario import load_scenario, parse_scenario
 from agentsim.engines import simulate
-from agentsim.model import build_model
-from agentsim.scenario import load_scenario, parse_scenario
 
 __all__ = ["PAPER", "conditions", "lemma1_exponent", "section", "sigma_reading"]
 

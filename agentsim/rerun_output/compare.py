@@ -24,8 +24,8 @@ from agentsim.rerun_output.recording import recording_session
 from agentsim.rerun_output.sink import RerunSink
 
 if TYPE_CHECKING:
+    from agentsim.config.scenario import Scenario
     from agentsim.model import Model
-    from agentsim.scenario import Scenario
     from agentsim.transaction import Outputs
 
 __all__ = ["VariantRecording", "comparison_blueprint", "variant_recording"]

@@ -38,9 +38,9 @@ from agentsim.rerun_output.text import log_events, log_scenario
 from agentsim.sinks import Sink
 
 if TYPE_CHECKING:
+    from agentsim.config.scenario import Scenario
     from agentsim.model import Model
     from agentsim.result import Result
-    from agentsim.scenario import Scenario
 
 __all__ = ["FLUSH_SECONDS", "RerunSink"]
 

@@ -20,8 +20,8 @@ from agentsim.metrics import time_to_tolerance
 from agentsim.rerun_output.common import columns, static, time_index
 
 if TYPE_CHECKING:
+    from agentsim.config.scenario import Scenario
     from agentsim.result import Result
-    from agentsim.scenario import Scenario
 
 __all__ = ["agreement_events", "log_events", "log_scenario"]
 

@@ -1,6 +1,6 @@
 """What a run can use: delays beyond its horizon, and the memory it would need.
 
-Both are decided from the :class:`~agentsim.scenario.Scenario` alone, before any
+Both are decided from the :class:`~agentsim.config.scenario.Scenario` alone, before any
 network is drawn, so that ``agentsim check`` says what ``agentsim run`` would hit:
 
 - :func:`horizon_warnings`: a delay of ``d >= iterations`` iterations means no
@@ -24,10 +24,10 @@ import warnings
 from collections import Counter
 from dataclasses import dataclass
 
+from agentsim.config.scenario import Scenario
 from agentsim.delays import delay_iterations
 from agentsim.delays import iterations_text as _count
 from agentsim.errors import HorizonWarning, ResourceError, check_choice, toml_value
-from agentsim.scenario import Scenario
 
 __all__ = [
     "ENGINES",
@@ -464,7 +464,7 @@ def horizon_warnings(scenario: Scenario) -> list[str]:
 
 
 def check_scenario(scenario: Scenario) -> None:
-    """What :func:`~agentsim.model.build_model` checks first: horizon warnings, then memory.
+    """What :func:`~agentsim.config.build.build_model` checks first: horizon warnings, then memory.
 
     Warns :class:`~agentsim.errors.HorizonWarning` for each delay beyond the
     horizon; raises :class:`~agentsim.errors.ResourceError` when the run would

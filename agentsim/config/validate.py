@@ -1,7 +1,7 @@
 """Validation of configuration tables: typed getters that raise :class:`ScenarioError`.
 
-The scenario schema (:mod:`agentsim.scenario_keys`, built from the key types of
-:mod:`agentsim.keytypes` and :mod:`agentsim.schema`) says which keys exist and
+The scenario schema (:mod:`agentsim.config.scenario_keys`, built from the key types of
+:mod:`agentsim.config.keytypes` and :mod:`agentsim.config.schema`) says which keys exist and
 what they take; this module holds the checks those types share: type (a bool is
 not a number), finiteness, range, choice, index pairs, and unknown keys with a
 did-you-mean.  Errors name the source, the dotted key, the value and what would

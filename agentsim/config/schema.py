@@ -1,7 +1,7 @@
 """The declarative schema layer: keys, and the composite key types built from them.
 
 A :class:`Key` is one entry of a table: its name, its type (a value of
-:mod:`agentsim.keytypes` or of this module), its default (or :data:`REQUIRED`,
+:mod:`agentsim.config.keytypes` or of this module), its default (or :data:`REQUIRED`,
 or :data:`ABSENT`: left out when not given), a one-line doc, and the sibling
 value it applies to (``when``).  A :class:`Table` of keys parses a TOML table:
 it rejects unknown keys with a did-you-mean, fills in defaults, refuses a key
@@ -13,8 +13,8 @@ Composite types nest: :class:`ListOf`, :class:`OneOf` (a number or a table),
 (an inline table) and :class:`ArrayOf` (``[[faults]]``).
 
 >>> from agentsim.errors import ScenarioError
->>> from agentsim.keytypes import Choice, Number
->>> from agentsim.validate import Context
+>>> from agentsim.config.keytypes import Choice, Number
+>>> from agentsim.config.validate import Context
 >>> latency = OneOf(Number(lo=0, unit="seconds"), Table((
 ...     Key("dist", Choice(("uniform",))),
 ...     Key("low", Number(lo=0)), Key("high", Number(lo=0)))))
@@ -35,9 +35,9 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from agentsim.config.keytypes import Env, ListOf, Type
+from agentsim.config.validate import Context, alternatives, is_seq, kind_of, unknown_key
 from agentsim.errors import MISSING, toml_value
-from agentsim.keytypes import Env, ListOf, Type
-from agentsim.validate import Context, alternatives, is_seq, kind_of, unknown_key
 
 __all__ = [
     "ABSENT",
@@ -248,7 +248,7 @@ class Table(Type):
 def exactly_one(*names: str) -> Rule:
     """A :class:`Table` rule: exactly one of the keys ``names`` is given.
 
-    >>> from agentsim.keytypes import Integer
+    >>> from agentsim.config.keytypes import Integer
     >>> t = Table((Key("agent", Integer(), ABSENT), Key("link", Integer(), ABSENT)),
     ...           rules=(exactly_one("agent", "link"),))
     >>> t.parse(Context("a.toml", frozenset()), "faults[0]", {"agent": 1, "link": 2})

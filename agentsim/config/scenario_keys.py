@@ -1,14 +1,14 @@
 """The scenario schema: every table of a scenario file and every key, declared once.
 
-:data:`SCENARIO` is the whole file as one :class:`~agentsim.schema.Table`:
+:data:`SCENARIO` is the whole file as one :class:`~agentsim.config.schema.Table`:
 the top-level keys, then one sub-table per section.  Parsing, unknown keys
 with a did-you-mean, defaults, the resolved scenario of ``summary.json``
-(:meth:`~agentsim.schema.Table.render`) and the README's key table
-(:mod:`agentsim.keytable`) all derive from it, as do the key lists
+(:meth:`~agentsim.config.schema.Table.render`) and the README's key table
+(:mod:`agentsim.config.keytable`) all derive from it, as do the key lists
 ``--set`` checks (:data:`SECTIONS`, :data:`TOP_KEYS`) and :data:`INTEGER_KEYS`.
-Graph parameters come from the registry :mod:`agentsim.graphs`.
+Graph parameters come from the registry :mod:`agentsim.config.graphs`.
 
->>> from agentsim.validate import Context
+>>> from agentsim.config.validate import Context
 >>> data = {"name": "demo", "clusters": {"count": 2, "size": 3, "latency": [0, 5]}}
 >>> parsed = SCENARIO.parse(Context("demo.toml", frozenset()), "", data)
 >>> parsed["clusters"]["sizes"], parsed["clusters"]["latency"], parsed["time"]["dt"]
@@ -22,12 +22,12 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
-from agentsim import graphs, scenario_rules
 from agentsim.algorithms import PARAMETERS, SELF_TERMS
-from agentsim.keytypes import Bool, Choice, Integer, Number, Raw, Text
+from agentsim.config import graphs, scenario_rules
+from agentsim.config.keytypes import Bool, Choice, Integer, Number, Raw, Text
+from agentsim.config.schema import ABSENT, REQUIRED, Key, ListOf, PerCluster, Table
 from agentsim.metrics import MEASURES
 from agentsim.network.weights import RULES
-from agentsim.schema import ABSENT, REQUIRED, Key, ListOf, PerCluster, Table
 from agentsim.verdict import OSCILLATIONS, STATES
 
 __all__ = [
@@ -240,7 +240,7 @@ def _dropping(*keys: str) -> Callable[[Any], tuple[str, ...]]:
 
 
 #: Keys that exclude others of their table: an override of one drops the others
-#: from the file's own table (see :func:`agentsim.overrides.apply`): a new
+#: from the file's own table (see :func:`agentsim.config.overrides.apply`): a new
 #: ``graph`` (or algorithm ``name``) the keys that do not apply to it, ``size``
 #: drops ``sizes`` (and back), ``values`` drops ``low`` and ``high``.
 EXCLUDES = {

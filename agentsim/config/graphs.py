@@ -3,8 +3,8 @@
 One declaration per kind, from which the rest derives: the ``graph`` choices of
 ``[clusters]`` and ``[leaders]``, their parameter keys (each applying only to
 its kinds), which parameters a ``--set clusters.graph=...`` drops, and the
-keyword arguments :mod:`agentsim.model` hands to :mod:`agentsim.network.topology`
-(through :data:`agentsim.scenario.CLUSTER_GRAPHS`).  The defaults, the most
+keyword arguments :mod:`agentsim.config.build` hands to :mod:`agentsim.network.topology`
+(through :data:`agentsim.config.scenario.CLUSTER_GRAPHS`).  The defaults, the most
 draws and the static leader kinds come from :mod:`agentsim.network.topology`, which the
 simulation core may not let import this configuration module.
 
@@ -22,9 +22,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from typing import Any
 
-from agentsim.keytypes import Choice, Integer, Number, Pairs
+from agentsim.config.keytypes import Choice, Integer, Number, Pairs
+from agentsim.config.schema import REQUIRED, Key, ListOf, PerCluster
 from agentsim.network.topology import DEFAULTS, MAX_TRIES, STATIC_LEADER_GRAPHS
-from agentsim.schema import REQUIRED, Key, ListOf, PerCluster
 
 __all__ = [
     "FOLLOWER_GRAPHS",

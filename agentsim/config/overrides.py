@@ -1,8 +1,8 @@
 """``--set KEY=VALUE`` overrides of a scenario's keys, applied before validation.
 
-Schema-agnostic: the caller (:mod:`agentsim.scenario`) passes the tables and
+Schema-agnostic: the caller (:mod:`agentsim.config.scenario`) passes the tables and
 keys that exist, and which keys exclude which, all derived from the schema
-(:data:`agentsim.scenario_keys.SECTIONS`, :data:`~agentsim.scenario_keys.EXCLUDES`).
+(:data:`agentsim.config.scenario_keys.SECTIONS`, :data:`~agentsim.config.scenario_keys.EXCLUDES`).
 Unknown keys are errors with a did-you-mean, like unknown keys in a file.
 """
 
@@ -13,8 +13,8 @@ import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
+from agentsim.config.validate import alternatives, unknown_key
 from agentsim.errors import MISSING, ScenarioError, did_you_mean
-from agentsim.validate import alternatives, unknown_key
 
 __all__ = ["Excludes", "apply", "parse_value", "split_override"]
 

@@ -16,7 +16,7 @@
 Each value keeps the text that sets it, so a run is the scenario with the
 override ``KEY=TEXT`` (the syntax of ``--set``).  This module only reads the
 syntax; whether ``KEY`` exists and the value is valid is checked by
-:mod:`agentsim.scenario` when the run's scenario is parsed.
+:mod:`agentsim.config.scenario` when the run's scenario is parsed.
 """
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ from dataclasses import dataclass
 from decimal import ROUND_FLOOR, Decimal
 from typing import Any
 
+from agentsim.config.overrides import parse_value
 from agentsim.errors import MISSING, ScenarioError
-from agentsim.overrides import parse_value
 
 __all__ = ["MAX_VALUES", "Vary", "parse_spec", "parse_vary", "product"]
 

@@ -4,9 +4,9 @@ README.md holds the table between two marker comments, :data:`START` and
 :data:`END`; ``tests/test_schema.py`` fails when it differs from
 :func:`key_table`.  Regenerate it with::
 
-    python -m agentsim.keytable --write          # rewrites README.md in place
-    python -m agentsim.keytable --check          # exit status 1 when it is stale
-    python -m agentsim.keytable                  # prints the table
+    python -m agentsim.config.keytable --write          # rewrites README.md in place
+    python -m agentsim.config.keytable --check          # exit status 1 when it is stale
+    python -m agentsim.config.keytable                  # prints the table
 
 >>> print(key_table().splitlines()[0])
 | key | value | default | unit | meaning |
@@ -19,15 +19,15 @@ import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
+from agentsim.config.schema import ABSENT, REQUIRED, Key, Table
 from agentsim.errors import toml_value
-from agentsim.schema import ABSENT, REQUIRED, Key, Table
 
 __all__ = ["END", "START", "key_table", "main", "readme_block", "replace_block"]
 
 START = "<!-- keys:start -->"
 END = "<!-- keys:end -->"
-COMMAND = "python -m agentsim.keytable --write"
-README = Path(__file__).resolve().parent.parent / "README.md"
+COMMAND = "python -m agentsim.config.keytable --write"
+README = Path(__file__).resolve().parents[2] / "README.md"
 
 
 def _cell(text: str) -> str:
@@ -75,7 +75,7 @@ def key_table(schema: Table | None = None) -> str:
     Top-level keys first, then each section's row and its keys, in declaration order.
     """
     if schema is None:
-        from agentsim.scenario_keys import SCENARIO
+        from agentsim.config.scenario_keys import SCENARIO
 
         schema = SCENARIO
     head = ["| key | value | default | unit | meaning |", "|---|---|---|---|---|"]
@@ -84,7 +84,7 @@ def key_table(schema: Table | None = None) -> str:
 
 def readme_block() -> str:
     """The README text from :data:`START` to :data:`END`, both included."""
-    note = f"<!-- generated from agentsim/scenario_keys.py by `{COMMAND}`; do not edit -->"
+    note = f"<!-- generated from agentsim/config/scenario_keys.py by `{COMMAND}`; do not edit -->"
     return f"{START}\n{note}\n\n{key_table()}\n\n{END}"
 
 
@@ -104,7 +104,7 @@ def replace_block(text: str) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Print the table, or ``--write`` it into README.md, or ``--check`` it is current."""
-    parser = argparse.ArgumentParser(prog="python -m agentsim.keytable", description=__doc__)
+    parser = argparse.ArgumentParser(prog="python -m agentsim.config.keytable", description=__doc__)
     what = parser.add_mutually_exclusive_group()
     what.add_argument("--write", action="store_true", help="regenerate the README's table")
     what.add_argument("--check", action="store_true", help="exit 1 if the README's is stale")

@@ -4,7 +4,7 @@ A scenario describes one run of the model in ``MODEL.md``: the clustered
 network, the step sizes, the latencies and the initial values.  Times are in
 seconds (``dt``, latencies) or in iterations (``iterations``, ``period``), as
 each field says.  Every key, its type, default and unit is declared once, in
-:mod:`agentsim.scenario_keys`; this module turns the tables that schema parses
+:mod:`agentsim.config.scenario_keys`; this module turns the tables that schema parses
 into the spec dataclasses below, whose defaults come from it too.  Every
 problem is a :class:`~agentsim.errors.ScenarioError` naming the file, the
 dotted key, the bad value and what would be valid.
@@ -19,10 +19,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from agentsim import overrides as overrides_module
-from agentsim import scenario_keys as keys
-from agentsim.errors import MISSING, ScenarioError
-from agentsim.scenario_keys import (
+from agentsim.config import overrides as overrides_module
+from agentsim.config import scenario_keys as keys
+from agentsim.config.scenario_keys import (
     ALGORITHM_NAMES,
     CLUSTER_GRAPHS,
     EXCLUDES,
@@ -32,9 +31,10 @@ from agentsim.scenario_keys import (
     SECTIONS,
     TOP_KEYS,
 )
-from agentsim.scenario_rules import SWEEP_EXPECT, check_vary
-from agentsim.schema import ABSENT, REQUIRED, Table
-from agentsim.validate import Context, Edges, is_seq
+from agentsim.config.scenario_rules import SWEEP_EXPECT, check_vary
+from agentsim.config.schema import ABSENT, REQUIRED, Table
+from agentsim.config.validate import Context, Edges, is_seq
+from agentsim.errors import MISSING, ScenarioError
 
 __all__ = [
     "ALGORITHM_NAMES",

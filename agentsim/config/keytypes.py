@@ -2,13 +2,13 @@
 
 A key type turns one raw TOML value into a Python value, or raises a
 :class:`~agentsim.errors.ScenarioError` (through :meth:`Context.fail
-<agentsim.validate.Context.fail>`) naming the dotted key, the value and what is
+<agentsim.config.validate.Context.fail>`) naming the dotted key, the value and what is
 valid; it renders a parsed value back to plain TOML/JSON data, and describes
 itself in one line for the README's key table.  The types built from keys
 (tables, arrays of tables) and from several types (one-of, per cluster) are in
-:mod:`agentsim.schema`.
+:mod:`agentsim.config.schema`.
 
->>> from agentsim.validate import Context
+>>> from agentsim.config.validate import Context
 >>> ctx = Context("a.toml", frozenset())
 >>> dt = Number(lo=0, lo_open=True, unit="seconds per iteration")
 >>> dt.parse(ctx, "time.dt", 2), dt.what()
@@ -25,8 +25,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from agentsim.config.validate import INT64, Context, alternatives, is_int, is_seq, kind_of
 from agentsim.errors import toml_value
-from agentsim.validate import INT64, Context, alternatives, is_int, is_seq, kind_of
 
 __all__ = ["Bool", "Choice", "Integer", "ListOf", "Number", "Pairs", "Raw", "Text", "Type"]
 

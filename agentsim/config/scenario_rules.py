@@ -1,8 +1,8 @@
 """Cross-key rules of the scenario schema: what one key cannot say alone.
 
-Each rule is run by its :class:`~agentsim.schema.Table` after the per-key
-parsing (:data:`~agentsim.schema.Rule`), or before it for the cluster sizes
-(:data:`~agentsim.schema.Resolve`): ``size`` / ``sizes`` / ``count``, the ring's
+Each rule is run by its :class:`~agentsim.config.schema.Table` after the per-key
+parsing (:data:`~agentsim.config.schema.Rule`), or before it for the cluster sizes
+(:data:`~agentsim.config.schema.Resolve`): ``size`` / ``sizes`` / ``count``, the ring's
 ``neighbors`` against the smallest cluster, edge indices against the cluster
 sizes, ``initial.values`` against the agents and ``low`` / ``high``, the
 ``[expect]`` bounds against each other and against the ``[sweep]`` table, and
@@ -15,12 +15,12 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-from agentsim import overrides
+from agentsim.config import overrides
+from agentsim.config.schema import Table
+from agentsim.config.validate import Context, is_seq, kind_of
+from agentsim.config.vary import Vary, parse_vary
 from agentsim.errors import MISSING, ScenarioError, toml_value
 from agentsim.network.topology import max_ring_neighbors
-from agentsim.schema import Table
-from agentsim.validate import Context, is_seq, kind_of
-from agentsim.vary import Vary, parse_vary
 
 __all__ = [
     "check_vary",
@@ -174,7 +174,7 @@ def sweep_expect(ctx: Context, table: Table, key: str, raw: Mapping, out: dict) 
 
 def vary_entry(ctx: Context, key: str, value: Any, out: dict) -> None:
     """Each ``sweep.vary`` entry is a ``--vary`` of a key of the schema."""
-    from agentsim import scenario_keys  # the schema this rule belongs to
+    from agentsim.config import scenario_keys  # the schema this rule belongs to
 
     for i, text in enumerate(value):
         try:
@@ -199,7 +199,7 @@ def check_vary(vary: Vary, source: str = "--vary") -> None:
         Naming the key, the range and a float it gives (even an integral one,
         like the ``2.0`` of ``2.0:4.0``: an integer key never gets a float).
     """
-    from agentsim.scenario_keys import INTEGER_KEYS
+    from agentsim.config.scenario_keys import INTEGER_KEYS
 
     floats = [v for v in vary.values if isinstance(v, float)]
     if not vary.range or vary.key not in INTEGER_KEYS or not floats:
