@@ -23,14 +23,15 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from agentsim import __version__, cli_batch, theory
+from agentsim import __version__, cli_batch
+from agentsim.analysis import theory
+from agentsim.analysis.metrics import MEASURES
 from agentsim.config.build import build_model
 from agentsim.config.scenario import Scenario, load_scenario
 from agentsim.delays import iterations_text
 from agentsim.engines import ENGINES, Result, simulate
 from agentsim.errors import AgentsimError, AgentsimWarning, Terminated, toml_value
 from agentsim.listing import LIMIT, per_cluster
-from agentsim.metrics import MEASURES
 from agentsim.model import Model
 from agentsim.output import RUN_FILES, write_outputs
 from agentsim.progress import Progress, print_above

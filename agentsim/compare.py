@@ -67,7 +67,7 @@ class Variant:
     clusters_over_leaders, clusters_over_network : float or None
         The ratios of those times (None when either is missing or the second 0).
     verdict, oscillation : str
-        The network's (:mod:`agentsim.verdict`).
+        The network's (:mod:`agentsim.analysis.verdict`).
     """
 
     label: str

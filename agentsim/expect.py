@@ -17,7 +17,7 @@ settings and seed) unless it says a sweep:
   time to tolerance (iterations) against the single varied key.
 - ``r2_min`` (sweep): lower bound on that line's R^2 (an undefined R^2 fails).
 
-Verdicts follow :mod:`agentsim.verdict`; the run's outcome is
+Verdicts follow :mod:`agentsim.analysis.verdict`; the run's outcome is
 :func:`agentsim.sweep.outcome`, so ``agentsim test``, ``agentsim sweep`` and
 ``tools/reproduce_paper.py`` measure the same way.
 """
@@ -29,10 +29,10 @@ from concurrent.futures import Executor
 from dataclasses import dataclass
 from typing import Any
 
+from agentsim.analysis.verdict import Outcome
 from agentsim.config.scenario import SWEEP_EXPECT, Scenario
 from agentsim.errors import AgentsimWarning, SweepError
 from agentsim.sweep import SerialExecutor, SweepResult, execute, plan, run_one
-from agentsim.verdict import Outcome
 
 __all__ = ["Check", "Report", "check_outcome", "check_scenario", "check_sweep"]
 

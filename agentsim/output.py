@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from agentsim import bounds
+from agentsim.analysis import bounds
+from agentsim.analysis.metrics import MEASURES
 from agentsim.config.scenario import Scenario
-from agentsim.metrics import MEASURES
 from agentsim.result import Result
 from agentsim.transaction import Outputs, Writer, write_files
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from agentsim.metrics import Measures
+from agentsim.analysis.metrics import Measures
 from agentsim.model import Model
 
 __all__ = ["Result"]

@@ -8,7 +8,7 @@ is submitted is the module-level :func:`run_one` with plain data (the scenario
 file's own data, the run's overrides, the engine) and what comes back is a
 :class:`RunAnswer`, a module-level frozen dataclass of plain data, so every
 executor can pickle both.  A run's measured behaviour is an
-:class:`~agentsim.verdict.Outcome`; a row of the sweep, a :class:`Row` (the run's
+:class:`~agentsim.analysis.verdict.Outcome`; a row of the sweep, a :class:`Row` (the run's
 place in the sweep, then its outcome); each has ``to_dict()``, the plain data
 ``sweep.json`` writes.
 
@@ -36,6 +36,8 @@ from typing import Any
 
 import numpy as np
 
+from agentsim.analysis.metrics import MEASURES
+from agentsim.analysis.verdict import Outcome, judge_run
 from agentsim.config.build import build_model
 from agentsim.config.scenario import Scenario, check_vary, parse_scenario
 from agentsim.config.vary import Vary, parse_vary, product
@@ -48,9 +50,7 @@ from agentsim.errors import (
     SweepError,
     check_choice,
 )
-from agentsim.metrics import MEASURES
 from agentsim.result import Result
-from agentsim.verdict import Outcome, judge_run
 
 __all__ = [
     "Fit",
@@ -198,7 +198,7 @@ def outcome(result: Result) -> Outcome:
 
     Times are iterations and seconds (None: not reached); ``consensus``,
     ``verdict`` and ``oscillation`` are those of the ``global`` measure, the whole
-    network's disagreement (:mod:`agentsim.verdict`).
+    network's disagreement (:mod:`agentsim.analysis.verdict`).
     """
     model = result.model
     return judge_run(result.measures.values, model.tolerance, model.dt, model.iterations)

@@ -2,7 +2,7 @@
 
 One row per run: the varied values, the replicate and its seed, each
 measure's time to tolerance (iterations and seconds; empty when not reached)
-and final value, and the network's verdict (:mod:`agentsim.verdict`).  For a
+and final value, and the network's verdict (:mod:`agentsim.analysis.verdict`).  For a
 sweep of one numeric key, the least-squares line of each measure's time to
 tolerance against it.  Nothing here depends on wall-clock time or on how the
 runs were executed, so the files of one sweep are byte-identical whatever
@@ -21,7 +21,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import IO, Any
 
-from agentsim.metrics import MEASURES
+from agentsim.analysis.metrics import MEASURES
 from agentsim.sweep import Fit, SweepResult
 from agentsim.transaction import Outputs, write_files
 

@@ -239,7 +239,7 @@ def test_vary_algorithm_name_runs_both_on_a_file_that_sets_gamma():
 
 
 def test_theory_says_not_applicable_for_flat():
-    from agentsim import bounds, theory
+    from agentsim.analysis import bounds, theory
 
     m = model_of({"name": "flat"})
     th = theory.analyse(m)

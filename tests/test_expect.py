@@ -7,9 +7,9 @@ from pathlib import Path
 import pytest
 
 from agentsim import load_scenario, parse_scenario
+from agentsim.analysis.verdict import MeasureOutcome, Outcome
 from agentsim.expect import Check, check_outcome, check_scenario, check_sweep
 from agentsim.sweep import SerialExecutor, execute, plan
-from agentsim.verdict import MeasureOutcome, Outcome
 
 ROOT = Path(__file__).resolve().parent.parent
 FILES = sorted((ROOT / "scenarios").glob("*.toml"))

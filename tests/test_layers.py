@@ -31,7 +31,7 @@ CORE = (
     "agentsim.delays",
     "agentsim.engines",  # base, matrix, and des/: its scheduler, channels and agents
     "agentsim.algorithms",
-    "agentsim.metrics",
+    "agentsim.analysis.metrics",  # the measures the engines record
     "agentsim.result",
     "agentsim.sinks",
 )
@@ -63,9 +63,10 @@ SUPPORT = (
     "agentsim",  # the package: its public API, imports everything
     "agentsim.errors",
     "agentsim.listing",
-    "agentsim.theory",
-    "agentsim.bounds",
-    "agentsim.verdict",
+    "agentsim.analysis",  # the package, which imports none of its modules
+    "agentsim.analysis.theory",
+    "agentsim.analysis.bounds",
+    "agentsim.analysis.verdict",
 )
 """Neither core nor forbidden: helpers the core may import, if they keep to the contract."""
 
@@ -172,9 +173,11 @@ def test_the_core_imports_no_configuration_batch_io_or_cli():
 
 def test_the_check_finds_a_new_violation_however_indirect():
     graph = {module: set(imports) for module, imports in GRAPH.items()}
-    graph["agentsim.metrics"].add("agentsim.listing")
+    graph["agentsim.analysis.metrics"].add("agentsim.listing")
     graph["agentsim.listing"] = {"agentsim.cli"}
-    assert ["agentsim.metrics", "agentsim.listing", "agentsim.cli"] in forbidden_chains(graph)
+    assert ["agentsim.analysis.metrics", "agentsim.listing", "agentsim.cli"] in forbidden_chains(
+        graph
+    )
     graph = {module: set(imports) for module, imports in GRAPH.items()}
     graph["agentsim.model"].add("agentsim.config.scenario")  # as before build_model moved
     assert ["agentsim.model", "agentsim.config.scenario"] in forbidden_chains(graph)
@@ -228,8 +231,8 @@ def test_the_core_has_no_import_cycle():
     # ModelView, not engines.base.Delays and model.Model, which import them back
     assert not _cyclic(GRAPH, core), "import cycles in the core, counting annotations"
     fake = {m: set(imports) for m, imports in ON_IMPORT.items()}
-    fake["agentsim.metrics"].add("agentsim.sinks")
-    assert _cyclic(fake, core) == ["agentsim.metrics", "agentsim.result", "agentsim.sinks"]
+    fake["agentsim.analysis.metrics"].add("agentsim.sinks")
+    assert _cyclic(fake, core) == ["agentsim.analysis.metrics", "agentsim.result", "agentsim.sinks"]
 
 
 def test_result_is_shared_by_engines_and_sinks_which_import_neither_back():

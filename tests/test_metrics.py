@@ -1,4 +1,4 @@
-"""Tests of agentsim.metrics: the three measures of agreement and the time to a tolerance."""
+"""Tests of agentsim.analysis.metrics: the three measures of agreement, the time to a tolerance."""
 
 from __future__ import annotations
 
@@ -12,8 +12,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from agentsim import metrics
-from agentsim.metrics import (
+from agentsim.analysis import metrics
+from agentsim.analysis.metrics import (
     MEASURES,
     Measures,
     diameter,

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from agentsim import build_model, parse_scenario, simulate, sweep
+from agentsim.analysis.metrics import MEASURES
 from agentsim.errors import ScenarioError
-from agentsim.metrics import MEASURES
 from agentsim.sweep import (
     SerialExecutor,
     SweepError,

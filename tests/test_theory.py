@@ -1,6 +1,6 @@
 """Section III's quantities by hand, and the simulation inside the bounds the paper proves.
 
-Norms (agentsim/theory.py, "The norm"): the bounds are read with the spectral
+Norms (agentsim/analysis/theory.py, "The norm"): the bounds are read with the spectral
 norm of the ``(n, dim)`` matrices.  The property tests compare like with like
 twice over:
 
@@ -26,9 +26,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agentsim import bounds as B
 from agentsim import build_model, load_scenario, parse_scenario, simulate
-from agentsim import theory as T
+from agentsim.analysis import bounds as B
+from agentsim.analysis import theory as T
 from agentsim.cli import main
 from agentsim.errors import AssumptionWarning
 from agentsim.network.weights import metropolis_weights, paper_weights

@@ -1,4 +1,4 @@
-"""The consensus / no-consensus / oscillation rules of agentsim.verdict, on synthetic series."""
+"""The consensus, no-consensus and oscillation rules of agentsim.analysis.verdict, on series."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agentsim import verdict
-from agentsim.verdict import DECAY, envelope_ratio, judge, peaks, prominences
+from agentsim.analysis import verdict
+from agentsim.analysis.verdict import DECAY, envelope_ratio, judge, peaks, prominences
 
 K = np.arange(301.0)
 EPS = 1e-3

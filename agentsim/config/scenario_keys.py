@@ -23,12 +23,12 @@ from collections.abc import Callable
 from typing import Any
 
 from agentsim.algorithms import PARAMETERS, SELF_TERMS
+from agentsim.analysis.metrics import MEASURES
+from agentsim.analysis.verdict import OSCILLATIONS, STATES
 from agentsim.config import graphs, scenario_rules
 from agentsim.config.keytypes import Bool, Choice, Integer, Number, Raw, Text
 from agentsim.config.schema import ABSENT, REQUIRED, Key, ListOf, PerCluster, Table
-from agentsim.metrics import MEASURES
 from agentsim.network.weights import RULES
-from agentsim.verdict import OSCILLATIONS, STATES
 
 __all__ = [
     "ALGORITHM_NAMES",

@@ -10,8 +10,8 @@ import time
 
 import numpy as np
 
+from agentsim.analysis.metrics import Measures
 from agentsim.delays import Delays
-from agentsim.metrics import Measures
 from agentsim.model import Model
 from agentsim.result import Result
 from agentsim.sinks import Sink

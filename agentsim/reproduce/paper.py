@@ -415,7 +415,7 @@ reads), for {REPLICATES} seeds: the scenario's own and {REPLICATES - 1} derived 
 suite holds it to the `des` engine (agents exchanging messages) to 1e-12 on every
 scenario. A measure's time to tolerance is the first iteration after which it stays
 within tolerance to the end of the run; `dt = 1 s`, so seconds equal iterations.
-"Consensus" and "oscillation" are the rules of `agentsim/verdict.py`: consensus when
+"Consensus" and "oscillation" are the rules of `agentsim/analysis/verdict.py`: consensus when
 the whole network's disagreement (`global`) ends within tolerance; "no consensus" when
 it ends above it and its envelope over the last third of the run does not shrink by
 10 %; oscillation `sustained` when it keeps rising and falling there without the swing

@@ -2,8 +2,8 @@
 
 :func:`section` returns the Markdown lines; the report appends them after the
 claims of Section IV, so the staleness test covers them too.  Everything here is
-computed when the report is generated (theory from :mod:`agentsim.theory` and
-:mod:`agentsim.bounds`, trajectories from the matrix engine); nothing is typed in.
+computed when the report is generated (theory from :mod:`agentsim.analysis.theory` and
+:mod:`agentsim.analysis.bounds`, trajectories from the matrix engine); nothing is typed in.
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from agentsim import bounds as B
-from agentsim import theory as T
+from agentsim.analysis import bounds as B
+from agentsim.analysis import theory as T
 from agentsim.config.build import build_model
 from agentsim.config.scenario import load_scenario, parse_scenario
 from agentsim.engines import simulate

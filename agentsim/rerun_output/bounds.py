@@ -1,6 +1,6 @@
 """The paper's bounds on the plots of the errors they bound, and what the theory says, as text.
 
-The bounds of :func:`agentsim.bounds.bound_curves` are pure functions of the
+The bounds of :func:`agentsim.analysis.bounds.bound_curves` are pure functions of the
 model, so they are logged whole when a run starts (one ``send_columns`` per
 entity, on both timelines): the viewer shows each bound ahead of the
 simulation, which then runs under it.  A bound goes to a child of the series
@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 import rerun as rr
 
-from agentsim import bounds, theory
+from agentsim.analysis import bounds, theory
 from agentsim.rerun_output.common import (
     MEASURE_COLOURS,
     PALETTE,
@@ -45,8 +45,8 @@ if TYPE_CHECKING:
 __all__ = ["BOUNDED_MEASURES", "Bound", "log_bounds", "plotted_bounds"]
 
 BOUNDED_MEASURES = ("intra", "leaders", "global")
-"""The measures whose bound (the :func:`~agentsim.bounds.bound_curves` key of the same name)
-is plotted beside them."""
+"""The measures whose bound (the :func:`~agentsim.analysis.bounds.bound_curves` key of the
+same name) is plotted beside them."""
 
 _ALPHA = 0xB0  # a bound is drawn in its series' colour, a little lighter and thinner
 _WIDTH = 1.5
@@ -64,13 +64,13 @@ class Bound(NamedTuple):
     curve: np.ndarray | str
     """Shape ``(iterations + 1,)``, or ``"not applicable: <reason>"`` (nothing plotted)."""
     keys: tuple[str, ...]
-    """The :func:`~agentsim.bounds.bound_curves` keys it is made of."""
+    """The :func:`~agentsim.analysis.bounds.bound_curves` keys it is made of."""
 
 
 def plotted_bounds(model: Model, curves: dict[str, np.ndarray | str] | None = None) -> list:
     """Every bound a recording plots (:class:`Bound`), in the order they are logged.
 
-    ``curves`` is :func:`agentsim.bounds.bound_curves` of ``model`` (computed
+    ``curves`` is :func:`agentsim.analysis.bounds.bound_curves` of ``model`` (computed
     when not given).  The bound of a measure is the curve of the same key;
     cluster ``a``'s is ``followers_a + follower_lag_a`` (Lemma 1 + Lemma 3:
     ``||x_i - x_l|| <= ||x_i - xbar_a|| + ||xbar_a - x_l||``), not applicable

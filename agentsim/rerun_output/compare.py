@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING
 import rerun as rr
 import rerun.blueprint as rrb
 
-from agentsim.metrics import MEASURES
+from agentsim.analysis.metrics import MEASURES
 from agentsim.rerun_output.blueprint import blueprint_container
 from agentsim.rerun_output.common import PALETTE, entity, rgba
 from agentsim.rerun_output.recording import recording_session

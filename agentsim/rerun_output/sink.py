@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import rerun as rr
 
-from agentsim.metrics import MEASURES
+from agentsim.analysis.metrics import MEASURES
 from agentsim.rerun_output.blueprint import default_blueprint
 from agentsim.rerun_output.bounds import log_bounds
 from agentsim.rerun_output.common import (

@@ -16,7 +16,7 @@ import numpy as np
 import rerun as rr
 
 from agentsim import __version__
-from agentsim.metrics import time_to_tolerance
+from agentsim.analysis.metrics import time_to_tolerance
 from agentsim.rerun_output.common import columns, static, time_index
 
 if TYPE_CHECKING:

@@ -14,7 +14,7 @@ is also its Frobenius norm.  Every step of the proofs (triangle inequality,
 ``||Y|| <= ||X||`` for ``Y = (I - 11^T/n) X``) holds for the spectral and the
 Frobenius norm alike, and the spectral reading gives the smaller right-hand
 side (``||X(0)||_2 <= ||X(0)||_F``).  Its left-hand side still bounds every
-row, so the per-agent series that :func:`agentsim.bounds.measured` returns are bounded by::
+row, so the per-agent series that :func:`agentsim.analysis.bounds.measured` returns are bounded by::
 
     max_i ||x_i - xbar|| <= ||X - 1 xbar^T||_2 <= rate^k ||X(0)||_2  (<= rate^k ||X(0)||_F)
     max_{a,b} ||x_a - x_b|| <= 2 max_a ||x_a - xbar||                (the ``leaders`` measure)

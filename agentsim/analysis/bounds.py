@@ -1,10 +1,10 @@
 """The paper's bounds beside a simulation: curves per iteration, the series they bound, checks.
 
-:func:`bound_curves` turns :func:`agentsim.theory.analyse` into one curve per
+:func:`bound_curves` turns :func:`agentsim.analysis.theory.analyse` into one curve per
 bounded quantity, :func:`measured` computes those quantities from a
 trajectory, :func:`compare` says whether the trajectory stayed under each, and
 :func:`summary` is what ``summary.json`` carries.  The norms, and which
-inequality links a bound to each series, are explained in :mod:`agentsim.theory`.
+inequality links a bound to each series, are explained in :mod:`agentsim.analysis.theory`.
 """
 
 from __future__ import annotations
@@ -13,9 +13,8 @@ import math
 
 import numpy as np
 
-from agentsim.metrics import diameter
-from agentsim.model import Model
-from agentsim.theory import (
+from agentsim.analysis.metrics import diameter
+from agentsim.analysis.theory import (
     NA,
     SEPARATION,
     SLACK,
@@ -24,6 +23,7 @@ from agentsim.theory import (
     first_reason,
     lemma1_curve,
 )
+from agentsim.model import Model
 
 __all__ = ["bound_curves", "compare", "measured", "statements", "summary"]
 

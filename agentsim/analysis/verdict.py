@@ -1,6 +1,6 @@
 """Verdicts on a measure series: consensus, still converging, no consensus; and oscillation.
 
-A run's measure (``intra``, ``leaders`` or ``global``, see :mod:`agentsim.metrics`)
+A run's measure (``intra``, ``leaders`` or ``global``, see :mod:`agentsim.analysis.metrics`)
 is a series ``s(0) .. s(K)`` of non-negative disagreements over ``K``
 iterations.  Whether the run "reached consensus" and whether it "oscillates"
 are decided here by rules, not by looking at a plot.
@@ -15,7 +15,7 @@ two halves, ``A`` (earlier) and ``B`` (later).
 last sixth of the horizon; the series is *decaying* when ``rho <= DECAY``:
 
 - ``"consensus"``: the measure is ``<= eps`` at the end of the run (then its
-  time to tolerance exists, :func:`~agentsim.metrics.time_to_tolerance`).
+  time to tolerance exists, :func:`~agentsim.analysis.metrics.time_to_tolerance`).
 - ``"converging"``: above ``eps`` at the end but decaying: the horizon was too
   short to reach ``eps``, and a longer one most likely would.
 - ``"no consensus"``: above ``eps`` at the end and not decaying (constant,
@@ -61,7 +61,7 @@ from typing import Any
 
 import numpy as np
 
-from agentsim.metrics import MEASURES, time_to_tolerance
+from agentsim.analysis.metrics import MEASURES, time_to_tolerance
 
 __all__ = [
     "DECAY",
@@ -307,7 +307,7 @@ class Outcome:
     tolerance : float
         ``eps``, in the measures' units.
     measures : dict of str to MeasureOutcome
-        One per name of :data:`agentsim.metrics.MEASURES`, in that order.
+        One per name of :data:`agentsim.analysis.metrics.MEASURES`, in that order.
     """
 
     dt_seconds: float
