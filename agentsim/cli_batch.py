@@ -16,14 +16,14 @@ from collections.abc import Callable
 from pathlib import Path
 
 from agentsim import __version__
-from agentsim.compare import compare_lines, record_variants
+from agentsim.batch.compare import compare_lines, record_variants
+from agentsim.batch.executors import ExecutorSpec, open_executor, parse_executor
+from agentsim.batch.expect import check_scenario
+from agentsim.batch.sweep import Plan, SweepResult, execute, plan
 from agentsim.config.scenario import load_scenario
 from agentsim.engines import ENGINES
 from agentsim.errors import AgentsimError, AgentsimWarning, UsageError
-from agentsim.executors import ExecutorSpec, open_executor, parse_executor
-from agentsim.expect import check_scenario
 from agentsim.progress import ProgressBar
-from agentsim.sweep import Plan, SweepResult, execute, plan
 from agentsim.sweep_output import SWEEP_FILES, table_lines, write_sweep
 from agentsim.transaction import preflight
 

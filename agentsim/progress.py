@@ -78,7 +78,7 @@ class Progress(Sink):
 
 
 class ProgressBar:
-    """``progress(done, total)`` for :func:`agentsim.sweep.execute`: a bar of finished runs.
+    """``progress(done, total)`` for :func:`agentsim.batch.sweep.execute`: a bar of finished runs.
 
     On ``stream`` (stderr), only on a terminal; cleared when the last run is
     done or on :meth:`close` (a context manager closes it on leaving).

@@ -228,7 +228,7 @@ def test_set_algorithm_name_drops_the_other_algorithms_parameters_from_the_file(
 
 
 def test_vary_algorithm_name_runs_both_on_a_file_that_sets_gamma():
-    from agentsim.sweep import SerialExecutor, execute, plan
+    from agentsim.batch.sweep import SerialExecutor, execute, plan
 
     data = {**BASE, "time": {"iterations": 30}, "algorithm": {"gamma": 0.4}}
     result = execute(

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from agentsim import build_model, parse_scenario, simulate
-from agentsim.compare import compare_lines, labels, record_variants, variants
-from agentsim.sweep import SerialExecutor, execute, plan
+from agentsim.batch.compare import compare_lines, labels, record_variants, variants
+from agentsim.batch.sweep import SerialExecutor, execute, plan
 
 ROOT = Path(__file__).resolve().parent.parent
 TINY = {
@@ -168,7 +168,8 @@ def test_cli_compare_rrd_that_fails_keeps_the_older_recording(
     tmp_path, monkeypatch, capsys, exc, where
 ):
     pytest.importorskip("rerun")
-    from agentsim import cli_batch, compare
+    from agentsim import cli_batch
+    from agentsim.batch import compare
     from agentsim.cli import main
     from agentsim.errors import OutputError
 
@@ -199,7 +200,7 @@ def test_cli_compare_rrd_that_fails_keeps_the_older_recording(
 
 def test_record_variants_refuses_a_fifo_before_running(tmp_path, monkeypatch):
     pytest.importorskip("rerun")
-    from agentsim import compare
+    from agentsim.batch import compare
     from agentsim.errors import OutputError
 
     def never(*args, **kwargs):

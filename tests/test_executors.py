@@ -12,11 +12,8 @@ from pathlib import Path
 import pytest
 from conftest import one_line_error
 
-from agentsim import executors
-from agentsim.cli import main
-from agentsim.config.scenario import parse_scenario
-from agentsim.errors import ExecutorError
-from agentsim.executors import (
+from agentsim.batch import executors
+from agentsim.batch.executors import (
     ExclusiveExecutor,
     ExecutorSpec,
     dask_executor,
@@ -25,7 +22,10 @@ from agentsim.executors import (
     open_executor,
     parse_executor,
 )
-from agentsim.sweep import SerialExecutor, execute, plan
+from agentsim.batch.sweep import SerialExecutor, execute, plan
+from agentsim.cli import main
+from agentsim.config.scenario import parse_scenario
+from agentsim.errors import ExecutorError
 
 # Random follower graphs under the paper's weights break Assumption 1 differently in every
 # draw, so each run brings its own warnings and their order in sweep.json is tested too.

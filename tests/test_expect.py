@@ -8,8 +8,8 @@ import pytest
 
 from agentsim import load_scenario, parse_scenario
 from agentsim.analysis.verdict import MeasureOutcome, Outcome
-from agentsim.expect import Check, check_outcome, check_scenario, check_sweep
-from agentsim.sweep import SerialExecutor, execute, plan
+from agentsim.batch.expect import Check, check_outcome, check_scenario, check_sweep
+from agentsim.batch.sweep import SerialExecutor, execute, plan
 
 ROOT = Path(__file__).resolve().parent.parent
 FILES = sorted((ROOT / "scenarios").glob("*.toml"))

@@ -43,10 +43,7 @@ FORBIDDEN = {
     # budget and build_model (Scenario -> Model)
     "configuration": ("agentsim.config",),
     "batch runs": (
-        "agentsim.sweep",
-        "agentsim.executors",
-        "agentsim.compare",
-        "agentsim.expect",
+        "agentsim.batch",  # sweep, executors, compare, expect
         "agentsim.reproduce",  # runs the paper's claims as sweeps
     ),
     "I/O": (
@@ -270,7 +267,7 @@ def test_every_exception_and_warning_class_lives_in_errors():
 @pytest.mark.parametrize(
     ("module", "name"),
     [
-        ("agentsim.sweep", "SweepError"),
+        ("agentsim.batch.sweep", "SweepError"),
         ("agentsim.cli_batch", "UsageError"),
         ("agentsim.cli", "Terminated"),
     ],

@@ -9,6 +9,7 @@ import pytest
 
 from agentsim import parse_scenario
 from agentsim.analysis.verdict import MeasureOutcome, Outcome
+from agentsim.batch.sweep import Row, SweepResult, make_row, plan
 from agentsim.reproduce.claims import (
     INDISTINCT,
     MUCH_SOONER,
@@ -23,7 +24,6 @@ from agentsim.reproduce.claims import (
 )
 from agentsim.reproduce.paper import CLAIM_1A, CLAIM_1B, CLAIM_1C, CLAIM_2, CLAIMS
 from agentsim.reproduce.render import render_claim, render_report
-from agentsim.sweep import Row, SweepResult, make_row, plan
 
 SMALL = {
     "name": "hand",

@@ -9,10 +9,10 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 import pytest
 
-from agentsim import build_model, parse_scenario, simulate, sweep
+from agentsim import build_model, parse_scenario, simulate
 from agentsim.analysis.metrics import MEASURES
-from agentsim.errors import ScenarioError
-from agentsim.sweep import (
+from agentsim.batch import sweep
+from agentsim.batch.sweep import (
     SerialExecutor,
     SweepError,
     execute,
@@ -22,6 +22,7 @@ from agentsim.sweep import (
     replicate_seeds,
     run_one,
 )
+from agentsim.errors import ScenarioError
 from agentsim.sweep_output import csv_text, json_data, table_lines, write_sweep
 
 TINY = {

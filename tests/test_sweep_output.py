@@ -8,7 +8,7 @@ import json
 import pytest
 
 from agentsim import parse_scenario
-from agentsim.sweep import SerialExecutor, execute, plan
+from agentsim.batch.sweep import SerialExecutor, execute, plan
 from agentsim.sweep_output import csv_text, json_data, sweep_writers, table
 
 # Initial values given and path graphs: nothing random, so the numbers are the recursion's.

@@ -202,7 +202,7 @@ class SweepSpec:
 class ExpectSpec:
     """What a run of the scenario must show (``agentsim test``), as ``(key, value)`` pairs.
 
-    Keys (see :mod:`agentsim.expect`): ``consensus``, ``oscillates`` (bool);
+    Keys (see :mod:`agentsim.batch.expect`): ``consensus``, ``oscillates`` (bool);
     ``verdict``, ``oscillation`` (:mod:`agentsim.analysis.verdict` names); ``<measure>_time_min``,
     ``<measure>_time_max`` (seconds) and ``<measure>_final_max``; with a ``[sweep]``:
     ``sweep_consensus``, ``slope_min``, ``slope_max``, ``r2_min``.

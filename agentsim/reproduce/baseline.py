@@ -20,10 +20,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from agentsim import load_scenario
-from agentsim.executors import local_executor
+from agentsim.batch.executors import local_executor
+from agentsim.batch.sweep import Row, SweepResult, execute, plan
 from agentsim.reproduce.claims import ENGINE, READINGS, REPLICATES, SELF
 from agentsim.reproduce.render import markdown, spread
-from agentsim.sweep import Row, SweepResult, execute, plan
 
 __all__ = ["HORIZON", "NETWORKS", "Comparison", "measure", "render", "section"]
 

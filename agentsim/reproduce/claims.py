@@ -20,8 +20,8 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from agentsim.batch.sweep import Row, SerialExecutor, SweepResult, execute, plan, ratio
 from agentsim.config.scenario import Scenario, load_scenario
-from agentsim.sweep import Row, SerialExecutor, SweepResult, execute, plan, ratio
 
 __all__ = [
     "AROUND",

@@ -11,6 +11,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Callable, Sequence
 
+from agentsim.batch.sweep import Row, fit_line, ratio
 from agentsim.config.scenario import Scenario
 from agentsim.reproduce.claims import (
     AROUND,
@@ -32,7 +33,6 @@ from agentsim.reproduce.claims import (
     sooner,
 )
 from agentsim.reproduce.render import fmt, slope, spread
-from agentsim.sweep import Row, fit_line, ratio
 
 __all__ = ["CLAIMS", "HEADER", "network", "times_row"]
 
@@ -411,7 +411,7 @@ regenerates it and fails when this file is stale). Regenerate with
 (MODEL.md, "Updates"): `delayed` (the agent's own value as old as its neighbours', the
 matrix form Eq. (3) that the paper analyses) and `fresh` (its current value, as Eq. (2)
 reads), for {REPLICATES} seeds: the scenario's own and {REPLICATES - 1} derived from it
-(`agentsim.sweep.replicate_seeds`). Runs use the `matrix` engine for speed; the test
+(`agentsim.batch.sweep.replicate_seeds`). Runs use the `matrix` engine for speed; the test
 suite holds it to the `des` engine (agents exchanging messages) to 1e-12 on every
 scenario. A measure's time to tolerance is the first iteration after which it stays
 within tolerance to the end of the run; `dt = 1 s`, so seconds equal iterations.

@@ -1,6 +1,6 @@
 """Where a sweep's runs execute: an ``--executor`` spec, opened as an Executor.
 
-:func:`agentsim.sweep.execute` takes any :class:`concurrent.futures.Executor`;
+:func:`agentsim.batch.sweep.execute` takes any :class:`concurrent.futures.Executor`;
 this module turns the command line's choice into one, and closes it afterwards:
 
 - ``local`` (the default): :func:`local_executor`, ``--jobs`` processes on this
@@ -12,7 +12,7 @@ this module turns the command line's choice into one, and closes it afterwards:
   ``distributed`` package (``pip install -e ".[distributed]"``), imported only
   then.
 
-What is shipped is the module-level :func:`agentsim.sweep.run_one` with plain
+What is shipped is the module-level :func:`agentsim.batch.sweep.run_one` with plain
 data, so a worker needs agentsim installed, not this process's state.  A
 sweep's results do not depend on where its runs went (the runner sorts them by
 run index), provided every worker runs the same code: before anything is
@@ -40,8 +40,8 @@ from importlib.metadata import PackageNotFoundError, version
 from typing import Any, Literal
 from urllib.parse import urlsplit
 
+from agentsim.batch.sweep import SerialExecutor
 from agentsim.errors import ExecutorError, did_you_mean
-from agentsim.sweep import SerialExecutor
 
 __all__ = [
     "CONNECT_TIMEOUT",

@@ -18,7 +18,7 @@ settings and seed) unless it says a sweep:
 - ``r2_min`` (sweep): lower bound on that line's R^2 (an undefined R^2 fails).
 
 Verdicts follow :mod:`agentsim.analysis.verdict`; the run's outcome is
-:func:`agentsim.sweep.outcome`, so ``agentsim test``, ``agentsim sweep`` and
+:func:`agentsim.batch.sweep.outcome`, so ``agentsim test``, ``agentsim sweep`` and
 ``tools/reproduce_paper.py`` measure the same way.
 """
 
@@ -30,9 +30,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from agentsim.analysis.verdict import Outcome
+from agentsim.batch.sweep import SerialExecutor, SweepResult, execute, plan, run_one
 from agentsim.config.scenario import SWEEP_EXPECT, Scenario
 from agentsim.errors import AgentsimWarning, SweepError
-from agentsim.sweep import SerialExecutor, SweepResult, execute, plan, run_one
 
 __all__ = ["Check", "Report", "check_outcome", "check_scenario", "check_sweep"]
 
@@ -69,7 +69,7 @@ def _show(value: Any, unit: str = "") -> str:
 
 
 def check_outcome(expect: dict[str, Any], outcome: Outcome) -> list[Check]:
-    """Check the run-level keys of ``expect`` against a run's :func:`~agentsim.sweep.outcome`."""
+    """The run-level keys of ``expect`` checked against :func:`~agentsim.batch.sweep.outcome`."""
     checks = []
     for key, want in expect.items():
         if key in SWEEP_EXPECT:

@@ -1,6 +1,6 @@
 """Variants of one scenario side by side: when clusters, leaders and the network agreed.
 
-``agentsim compare`` is a sweep (:mod:`agentsim.sweep`) of one run per variant,
+``agentsim compare`` is a sweep (:mod:`agentsim.batch.sweep`) of one run per variant,
 read for the paper's question of intra- versus inter-cluster delays: per
 variant, the time (seconds) at which the clusters agreed internally (the
 ``intra`` measure reached tolerance), the leaders agreed (``leaders``) and the
@@ -20,10 +20,10 @@ import os
 from dataclasses import dataclass
 from typing import Any
 
+from agentsim.batch.sweep import Plan, SweepResult, make_row, outcome, ratio
 from agentsim.config.build import build_model
 from agentsim.config.scenario import parse_scenario
 from agentsim.engines import simulate
-from agentsim.sweep import Plan, SweepResult, make_row, outcome, ratio
 from agentsim.sweep_output import format_value, table
 from agentsim.transaction import Outputs
 
@@ -153,7 +153,7 @@ def record_variants(sweep: Plan, rrd: str | os.PathLike | Outputs) -> SweepResul
     (checked before the first run; the file appears only if every run
     succeeds) or a command's :class:`~agentsim.transaction.Outputs` (the file
     appears when that transaction commits).  Returns the same result as
-    :func:`agentsim.sweep.execute` would.
+    :func:`agentsim.batch.sweep.execute` would.
     """
     from agentsim import rerun_output
 
