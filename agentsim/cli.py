@@ -31,17 +31,17 @@ from agentsim.config.scenario import Scenario, load_scenario
 from agentsim.delays import iterations_text
 from agentsim.engines import ENGINES, Result, simulate
 from agentsim.errors import AgentsimError, AgentsimWarning, Terminated, toml_value
+from agentsim.io.output import RUN_FILES, write_outputs
+from agentsim.io.transaction import Outputs, preflight
 from agentsim.listing import LIMIT, per_cluster
 from agentsim.model import Model
-from agentsim.output import RUN_FILES, write_outputs
 from agentsim.progress import Progress, print_above
 from agentsim.sinks import Sinks
-from agentsim.transaction import Outputs, preflight
 
 __all__ = ["main"]
 
 USER_ERROR = 2
-RERUN_URL = "rerun+http://127.0.0.1:9876/proxy"  # rerun_output.DEFAULT_URL, without importing rerun
+RERUN_URL = "rerun+http://127.0.0.1:9876/proxy"  # io.rerun.DEFAULT_URL, not importing rerun
 _ASSUMPTION = re.compile(r"Assumption \d+")
 
 
@@ -222,7 +222,7 @@ def _simulate(
     try:
         if outputs.rrd is None and not args.spawn and args.connect is None:
             return simulate(model, args.engine, progress)
-        from agentsim import rerun_output
+        from agentsim.io import rerun as rerun_output
 
         where = {"outputs": outputs, "spawn": args.spawn, "connect": args.connect}
         with rerun_output.recording_session("agentsim", **where) as recording:
@@ -237,7 +237,7 @@ def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.overrides)
     outputs = preflight(out=args.out, rrd=args.rrd, files=RUN_FILES)
     if args.spawn:
-        from agentsim.rerun_output.recording import check_spawn
+        from agentsim.io.rerun.recording import check_spawn
 
         check_spawn()
     model = build_model(scenario)

@@ -23,9 +23,9 @@ from agentsim.batch.sweep import Plan, SweepResult, execute, plan
 from agentsim.config.scenario import load_scenario
 from agentsim.engines import ENGINES
 from agentsim.errors import AgentsimError, AgentsimWarning, UsageError
+from agentsim.io.sweep_output import SWEEP_FILES, table_lines, write_sweep
+from agentsim.io.transaction import preflight
 from agentsim.progress import ProgressBar
-from agentsim.sweep_output import SWEEP_FILES, table_lines, write_sweep
-from agentsim.transaction import preflight
 
 __all__ = ["COMMANDS", "ProgressBar", "UsageError", "add_parsers"]
 

@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from agentsim import output
 from agentsim.cli import main
 from agentsim.config.build import build_model
 from agentsim.config.scenario import load_scenario
 from agentsim.engines import simulate
+from agentsim.io import output
 from agentsim.progress import Progress
 from agentsim.sinks import Sinks
 

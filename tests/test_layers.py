@@ -46,12 +46,7 @@ FORBIDDEN = {
         "agentsim.batch",  # sweep, executors, compare, expect
         "agentsim.reproduce",  # runs the paper's claims as sweeps
     ),
-    "I/O": (
-        "agentsim.output",
-        "agentsim.transaction",
-        "agentsim.sweep_output",
-        "agentsim.rerun_output",
-    ),
+    "I/O": ("agentsim.io",),  # output, transaction, sweep_output, rerun/
     "the command line": ("agentsim.cli", "agentsim.cli_batch", "agentsim.progress"),
 }
 """What the core must not import, by layer."""
@@ -186,11 +181,11 @@ def test_the_check_finds_a_new_violation_however_indirect():
 def test_imports_are_read_wherever_they_are():
     assert "agentsim.engines.base" in GRAPH["agentsim.engines.des.engine"]
     assert "agentsim.engines.des" in GRAPH["agentsim.engines"]  # from agentsim.engines import des
-    assert "agentsim.rerun_output" in GRAPH["agentsim.cli"]  # inside a function
-    assert "agentsim.config.scenario" in GRAPH["agentsim.rerun_output.text"]  # under TYPE_CHECKING
+    assert "agentsim.io.rerun" in GRAPH["agentsim.cli"]  # inside a function
+    assert "agentsim.config.scenario" in GRAPH["agentsim.io.rerun.text"]  # under TYPE_CHECKING
     assert "agentsim.engines.base" in ON_IMPORT["agentsim.engines.des.engine"]
-    assert "agentsim.rerun_output" not in ON_IMPORT["agentsim.cli"]
-    assert "agentsim.config.scenario" not in ON_IMPORT["agentsim.rerun_output.text"]
+    assert "agentsim.io.rerun" not in ON_IMPORT["agentsim.cli"]
+    assert "agentsim.config.scenario" not in ON_IMPORT["agentsim.io.rerun.text"]
 
 
 def test_every_allowed_violation_still_exists():

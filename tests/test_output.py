@@ -13,12 +13,13 @@ from pathlib import Path
 import pytest
 from conftest import one_line_error
 
-from agentsim import cli, cli_batch, output
+from agentsim import cli, cli_batch
 from agentsim.cli import main
 from agentsim.errors import OutputError
-from agentsim.output import RUN_FILES
-from agentsim.sweep_output import SWEEP_FILES
-from agentsim.transaction import preflight, write_files
+from agentsim.io import output
+from agentsim.io.output import RUN_FILES
+from agentsim.io.sweep_output import SWEEP_FILES
+from agentsim.io.transaction import preflight, write_files
 
 ROOT = Path(__file__).resolve().parent.parent
 

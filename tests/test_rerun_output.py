@@ -18,12 +18,13 @@ import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
 
-from agentsim import build_model, load_scenario, simulate, transaction
-from agentsim import rerun_output as ro
+from agentsim import build_model, load_scenario, simulate
 from agentsim.analysis import bounds, theory
 from agentsim.analysis.metrics import time_to_tolerance
 from agentsim.cli import RERUN_URL, main
 from agentsim.errors import OutputError
+from agentsim.io import rerun as ro
+from agentsim.io import transaction
 from agentsim.sinks import Sink, Sinks
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -23,7 +23,7 @@ from agentsim.batch.sweep import (
     run_one,
 )
 from agentsim.errors import ScenarioError
-from agentsim.sweep_output import csv_text, json_data, table_lines, write_sweep
+from agentsim.io.sweep_output import csv_text, json_data, table_lines, write_sweep
 
 TINY = {
     "name": "tiny",

@@ -9,7 +9,7 @@ import pytest
 
 from agentsim import parse_scenario
 from agentsim.batch.sweep import SerialExecutor, execute, plan
-from agentsim.sweep_output import csv_text, json_data, sweep_writers, table
+from agentsim.io.sweep_output import csv_text, json_data, sweep_writers, table
 
 # Initial values given and path graphs: nothing random, so the numbers are the recursion's.
 PIN = {

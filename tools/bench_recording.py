@@ -2,7 +2,7 @@
 
 1. The ``des`` engine on the 400-agent scenario (``scenarios/paper_large.toml``)
    with and without a recording: in-process, ``simulate`` alone against
-   ``simulate`` streaming through a live :class:`~agentsim.rerun_output.RerunSink`
+   ``simulate`` streaming through a live :class:`~agentsim.io.rerun.RerunSink`
    to an ``.rrd`` (closing the file included); and the whole command,
    ``agentsim run`` against ``agentsim run --rrd``, as subprocesses: their own
    ``wall`` line (the simulation) and the whole process (which adds importing
@@ -31,7 +31,7 @@ import time
 from pathlib import Path
 
 from agentsim import build_model, load_scenario, simulate
-from agentsim import rerun_output as ro
+from agentsim.io import rerun as ro
 
 ROOT = Path(__file__).resolve().parent.parent
 

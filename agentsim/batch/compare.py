@@ -10,7 +10,7 @@ the network did; near 1, the two cannot be told apart.
 
 With ``--rrd``, :func:`record_variants` runs the variants one after another in
 this process into one Rerun recording, each under ``variants/<label>``
-(:mod:`agentsim.rerun_output.compare` says what it holds and opens on).  Rerun
+(:mod:`agentsim.io.rerun.compare` says what it holds and opens on).  Rerun
 is imported only then.
 """
 
@@ -24,8 +24,8 @@ from agentsim.batch.sweep import Plan, SweepResult, make_row, outcome, ratio
 from agentsim.config.build import build_model
 from agentsim.config.scenario import parse_scenario
 from agentsim.engines import simulate
-from agentsim.sweep_output import format_value, table
-from agentsim.transaction import Outputs
+from agentsim.io.sweep_output import format_value, table
+from agentsim.io.transaction import Outputs
 
 __all__ = ["Variant", "compare_lines", "labels", "record_variants", "variants"]
 
@@ -149,13 +149,13 @@ def record_variants(sweep: Plan, rrd: str | os.PathLike | Outputs) -> SweepResul
     """Run every variant of ``sweep`` here, in order, into one Rerun recording at ``rrd``.
 
     Each run reports to its own sink under ``variants/<label>``
-    (:func:`agentsim.rerun_output.variant_recording`).  ``rrd`` is a path
+    (:func:`agentsim.io.rerun.variant_recording`).  ``rrd`` is a path
     (checked before the first run; the file appears only if every run
-    succeeds) or a command's :class:`~agentsim.transaction.Outputs` (the file
+    succeeds) or a command's :class:`~agentsim.io.transaction.Outputs` (the file
     appears when that transaction commits).  Returns the same result as
     :func:`agentsim.batch.sweep.execute` would.
     """
-    from agentsim import rerun_output
+    from agentsim.io import rerun as rerun_output
 
     where = {"outputs": rrd} if isinstance(rrd, Outputs) else {"rrd": rrd}
     rows = []

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from agentsim.config.scenario import Scenario
+from agentsim.io.sweep_output import table
 from agentsim.reproduce.claims import (
     READINGS,
     Check,
@@ -23,7 +24,6 @@ from agentsim.reproduce.claims import (
     Text,
     evaluate,
 )
-from agentsim.sweep_output import table
 
 __all__ = [
     "checks_table",
@@ -38,7 +38,7 @@ __all__ = [
 
 
 def markdown(header: Sequence[str], rows: Sequence[Sequence[str]]) -> list[str]:
-    """A Markdown table (:func:`agentsim.sweep_output.table` with ``markdown=True``)."""
+    """A Markdown table (:func:`agentsim.io.sweep_output.table` with ``markdown=True``)."""
     return table(header, rows, markdown=True)
 
 

@@ -17,7 +17,7 @@ import rerun as rr
 
 from agentsim import __version__
 from agentsim.analysis.metrics import time_to_tolerance
-from agentsim.rerun_output.common import columns, static, time_index
+from agentsim.io.rerun.common import columns, static, time_index
 
 if TYPE_CHECKING:
     from agentsim.config.scenario import Scenario

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import rerun as rr
 
-from agentsim.rerun_output.common import colours, columns, static, time_index
+from agentsim.io.rerun.common import colours, columns, static, time_index
 
 if TYPE_CHECKING:
     from agentsim.model import Model

@@ -29,7 +29,7 @@ import numpy as np
 import rerun as rr
 
 from agentsim.analysis import bounds, theory
-from agentsim.rerun_output.common import (
+from agentsim.io.rerun.common import (
     MEASURE_COLOURS,
     PALETTE,
     columns,

@@ -22,7 +22,7 @@ from urllib.parse import urlsplit
 import rerun as rr
 
 from agentsim.errors import OutputError
-from agentsim.transaction import Outputs, preflight
+from agentsim.io.transaction import Outputs, preflight
 
 __all__ = [
     "DEFAULT_URL",
@@ -146,11 +146,11 @@ def open_recording(
         Rerun's application id (recordings of one application share blueprints).
     rrd : path, optional
         Save to this ``.rrd`` file, in a transaction of its own
-        (:func:`agentsim.transaction.preflight` checks the path first): the data
+        (:func:`agentsim.io.transaction.preflight` checks the path first): the data
         goes to a temporary file beside it, which :func:`close_recording`
         renames into place, so a failed or interrupted run never leaves a
         half-written file, and never replaces an older one.
-    outputs : agentsim.transaction.Outputs, optional
+    outputs : agentsim.io.transaction.Outputs, optional
         Instead of ``rrd``: save to the ``--rrd`` of this transaction (if it
         has one).  The recording writes the file the transaction stages; the
         transaction renames it into place when it commits.

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 
 import rerun.blueprint as rrb
 
-from agentsim.rerun_output.common import entity
+from agentsim.io.rerun.common import entity
 
 if TYPE_CHECKING:
     from agentsim.model import Model

@@ -15,9 +15,9 @@
   rename alone.  On any error, interrupt included, everything staged is
   removed and nothing at the final paths has changed.
 
-This module knows nothing of what the files hold (:mod:`agentsim.output`,
-:mod:`agentsim.sweep_output`) and never imports ``rerun``: the recording code
-(:mod:`agentsim.rerun_output.recording`) asks the transaction for the staged
+This module knows nothing of what the files hold (:mod:`agentsim.io.output`,
+:mod:`agentsim.io.sweep_output`) and never imports ``rerun``: the recording code
+(:mod:`agentsim.io.rerun.recording`) asks the transaction for the staged
 file (:meth:`Outputs.stage_rrd`) and writes it.
 """
 

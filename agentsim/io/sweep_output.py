@@ -6,7 +6,7 @@ and final value, and the network's verdict (:mod:`agentsim.analysis.verdict`).  
 sweep of one numeric key, the least-squares line of each measure's time to
 tolerance against it.  Nothing here depends on wall-clock time or on how the
 runs were executed, so the files of one sweep are byte-identical whatever
-``--jobs``.  Files are written all or nothing (:func:`agentsim.transaction.write_files`):
+``--jobs``.  Files are written all or nothing (:func:`agentsim.io.transaction.write_files`):
 an older ``--out`` directory holding only :data:`SWEEP_FILES`
 is replaced as a whole, and only once both are complete.
 """
@@ -23,7 +23,7 @@ from typing import IO, Any
 
 from agentsim.analysis.metrics import MEASURES
 from agentsim.batch.sweep import Fit, SweepResult
-from agentsim.transaction import Outputs, write_files
+from agentsim.io.transaction import Outputs, write_files
 
 __all__ = [
     "csv_text",
@@ -193,7 +193,7 @@ def write_sweep(
 ) -> list[Path]:
     """Write ``sweep.csv`` and ``sweep.json`` into ``target``, all or nothing.
 
-    ``target`` is a directory or a command's :class:`~agentsim.transaction.Outputs`
-    (see :func:`agentsim.transaction.write_files`).
+    ``target`` is a directory or a command's :class:`~agentsim.io.transaction.Outputs`
+    (see :func:`agentsim.io.transaction.write_files`).
     """
     return write_files(target, sweep_writers(result, version))

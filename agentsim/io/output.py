@@ -1,7 +1,7 @@
 """What a run writes with ``--out``: ``trajectory.npz``, ``network.npz`` and ``summary.json``.
 
 The files are written all or nothing, with the command's recording, by
-:mod:`agentsim.transaction`.
+:mod:`agentsim.io.transaction`.
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ import numpy as np
 from agentsim.analysis import bounds
 from agentsim.analysis.metrics import MEASURES
 from agentsim.config.scenario import Scenario
+from agentsim.io.transaction import Outputs, Writer, write_files
 from agentsim.result import Result
-from agentsim.transaction import Outputs, Writer, write_files
 
 __all__ = [
     "RUN_FILES",

@@ -29,30 +29,30 @@ States (and node colours) are logged at the iterations the run records
 the theory at the start, whole.  States of ``dim > 1`` have one entity per
 component (``states/leaders/dim_0``, ...).
 
-Modules: :mod:`~agentsim.rerun_output.recording` (where a recording goes),
-:mod:`~agentsim.rerun_output.sink` (the sink), :mod:`~agentsim.rerun_output.network`
-(the graph), :mod:`~agentsim.rerun_output.bounds` (bounds and theory),
-:mod:`~agentsim.rerun_output.text` (scenario, events),
-:mod:`~agentsim.rerun_output.blueprint` (layout), :mod:`~agentsim.rerun_output.compare`
-(several variants in one recording), :mod:`~agentsim.rerun_output.common`.
+Modules: :mod:`~agentsim.io.rerun.recording` (where a recording goes),
+:mod:`~agentsim.io.rerun.sink` (the sink), :mod:`~agentsim.io.rerun.network`
+(the graph), :mod:`~agentsim.io.rerun.bounds` (bounds and theory),
+:mod:`~agentsim.io.rerun.text` (scenario, events),
+:mod:`~agentsim.io.rerun.blueprint` (layout), :mod:`~agentsim.io.rerun.compare`
+(several variants in one recording), :mod:`~agentsim.io.rerun.common`.
 """
 
 from __future__ import annotations
 
-import rerun as rr  # noqa: F401  (``rerun_output.rr``: the rerun module these functions use)
+import rerun as rr  # noqa: F401  (``agentsim.io.rerun.rr``: the rerun module these functions use)
 
-from agentsim.rerun_output.blueprint import blueprint_container, default_blueprint
-from agentsim.rerun_output.bounds import plotted_bounds
-from agentsim.rerun_output.common import LOG_FLOOR
-from agentsim.rerun_output.compare import comparison_blueprint, variant_recording
-from agentsim.rerun_output.recording import (
+from agentsim.io.rerun.blueprint import blueprint_container, default_blueprint
+from agentsim.io.rerun.bounds import plotted_bounds
+from agentsim.io.rerun.common import LOG_FLOOR
+from agentsim.io.rerun.compare import comparison_blueprint, variant_recording
+from agentsim.io.rerun.recording import (
     DEFAULT_URL,
     SPAWN_PORT,
     close_recording,
     open_recording,
     recording_session,
 )
-from agentsim.rerun_output.sink import FLUSH_SECONDS, RerunSink
+from agentsim.io.rerun.sink import FLUSH_SECONDS, RerunSink
 
 __all__ = [
     "DEFAULT_URL",

@@ -4,7 +4,7 @@
 one column (``send_columns``), the way Rerun recommends for many series.
 States are logged at the iterations the run records (``Model.recorded``: all
 of them unless ``[time] record_every`` thins the trajectory), the measures at
-every iteration.  What the entities are is in :mod:`agentsim.rerun_output`.
+every iteration.  What the entities are is in :mod:`agentsim.io.rerun`.
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ import numpy as np
 import rerun as rr
 
 from agentsim.analysis.metrics import MEASURES
-from agentsim.rerun_output.blueprint import default_blueprint
-from agentsim.rerun_output.bounds import log_bounds
-from agentsim.rerun_output.common import (
+from agentsim.io.rerun.blueprint import default_blueprint
+from agentsim.io.rerun.bounds import log_bounds
+from agentsim.io.rerun.common import (
     MEASURE_COLOURS,
     PALETTE,
     columns,
@@ -29,12 +29,12 @@ from agentsim.rerun_output.common import (
     static,
     time_index,
 )
-from agentsim.rerun_output.network import (
+from agentsim.io.rerun.network import (
     log_leader_graphs,
     log_network,
     log_node_colours,
 )
-from agentsim.rerun_output.text import log_events, log_scenario
+from agentsim.io.rerun.text import log_events, log_scenario
 from agentsim.sinks import Sink
 
 if TYPE_CHECKING:
@@ -56,7 +56,7 @@ class RerunSink(Sink):
     Parameters
     ----------
     recording : rerun.RecordingStream
-        Where to log; see :func:`~agentsim.rerun_output.open_recording`.
+        Where to log; see :func:`~agentsim.io.rerun.open_recording`.
     prefix : str
         Entity path under which everything is logged (``"variants/tau_a=2"``),
         so that several runs can share one recording; ``""`` for the root.
@@ -69,7 +69,7 @@ class RerunSink(Sink):
         finished trajectory in :meth:`finish`, one column per entity (the
         fast path for an engine that is done in moments, such as ``matrix``).
     blueprint : bool
-        Send :func:`~agentsim.rerun_output.default_blueprint` at the start
+        Send :func:`~agentsim.io.rerun.default_blueprint` at the start
         (turn off when combining several runs under one blueprint of your own).
     flush_seconds : float
         A live sink sends what it has buffered at least this often (wall-clock
@@ -101,7 +101,7 @@ class RerunSink(Sink):
         """Log the static parts (names, bounds, graph, scenario, blueprint); prepare the buffer.
 
         The paper's bounds depend on the model only, so they are logged here,
-        whole, ahead of the run (:func:`~agentsim.rerun_output.bounds.log_bounds`).
+        whole, ahead of the run (:func:`~agentsim.io.rerun.bounds.log_bounds`).
         """
         self.model = model
         net = model.network

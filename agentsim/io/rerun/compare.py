@@ -1,10 +1,10 @@
 """Several runs in one recording: ``agentsim compare --rrd``.
 
-Each run (a *variant*) reports to its own :class:`~agentsim.rerun_output.RerunSink`
+Each run (a *variant*) reports to its own :class:`~agentsim.io.rerun.RerunSink`
 under ``variants/<label>``.  The recording opens on a comparison tab, one plot
 per measure holding that measure of every variant (``log10``), one colour and
 legend entry per variant; each variant's own layout
-(:func:`~agentsim.rerun_output.blueprint_container`) follows in further tabs.
+(:func:`~agentsim.io.rerun.blueprint_container`) follows in further tabs.
 """
 
 from __future__ import annotations
@@ -18,15 +18,15 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from agentsim.analysis.metrics import MEASURES
-from agentsim.rerun_output.blueprint import blueprint_container
-from agentsim.rerun_output.common import PALETTE, entity, rgba
-from agentsim.rerun_output.recording import recording_session
-from agentsim.rerun_output.sink import RerunSink
+from agentsim.io.rerun.blueprint import blueprint_container
+from agentsim.io.rerun.common import PALETTE, entity, rgba
+from agentsim.io.rerun.recording import recording_session
+from agentsim.io.rerun.sink import RerunSink
 
 if TYPE_CHECKING:
     from agentsim.config.scenario import Scenario
+    from agentsim.io.transaction import Outputs
     from agentsim.model import Model
-    from agentsim.transaction import Outputs
 
 __all__ = ["VariantRecording", "comparison_blueprint", "variant_recording"]
 
