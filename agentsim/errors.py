@@ -5,7 +5,7 @@ line can print it as one line and exit with status 2.  Errors carry the
 offending value and what would have been valid, as attributes and in the
 message.  Every exception and warning class of agentsim is defined here; the
 modules that raise them re-export the names they have always offered
-(``agentsim.batch.sweep.SweepError``, ``agentsim.cli_batch.UsageError``).
+(``agentsim.batch.sweep.SweepError``, ``agentsim.cli.batch.UsageError``).
 """
 
 from __future__ import annotations

@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 
 from agentsim.cli import main
+from agentsim.cli.progress import Progress
 from agentsim.config.build import build_model
 from agentsim.config.scenario import load_scenario
 from agentsim.engines import simulate
 from agentsim.io import output
-from agentsim.progress import Progress
 from agentsim.sinks import Sinks
 
 ROOT = Path(__file__).resolve().parent.parent

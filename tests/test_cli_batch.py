@@ -10,7 +10,7 @@ import pytest
 from conftest import one_line_error
 
 from agentsim.cli import main
-from agentsim.cli_batch import ProgressBar
+from agentsim.cli.batch import ProgressBar
 
 TINY = """
 name = "tiny"

@@ -168,8 +168,8 @@ def test_cli_compare_rrd_that_fails_keeps_the_older_recording(
     tmp_path, monkeypatch, capsys, exc, where
 ):
     pytest.importorskip("rerun")
-    from agentsim import cli_batch
     from agentsim.batch import compare
+    from agentsim.cli import batch as cli_batch
     from agentsim.cli import main
     from agentsim.errors import OutputError
 

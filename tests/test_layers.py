@@ -47,14 +47,13 @@ FORBIDDEN = {
         "agentsim.reproduce",  # runs the paper's claims as sweeps
     ),
     "I/O": ("agentsim.io",),  # output, transaction, sweep_output, rerun/
-    "the command line": ("agentsim.cli", "agentsim.cli_batch", "agentsim.progress"),
+    "the command line": ("agentsim.cli",),  # main, batch, progress, listing
 }
 """What the core must not import, by layer."""
 
 SUPPORT = (
     "agentsim",  # the package: its public API, imports everything
     "agentsim.errors",
-    "agentsim.listing",
     "agentsim.analysis",  # the package, which imports none of its modules
     "agentsim.analysis.theory",
     "agentsim.analysis.bounds",
@@ -165,11 +164,10 @@ def test_the_core_imports_no_configuration_batch_io_or_cli():
 
 def test_the_check_finds_a_new_violation_however_indirect():
     graph = {module: set(imports) for module, imports in GRAPH.items()}
-    graph["agentsim.analysis.metrics"].add("agentsim.listing")
-    graph["agentsim.listing"] = {"agentsim.cli"}
-    assert ["agentsim.analysis.metrics", "agentsim.listing", "agentsim.cli"] in forbidden_chains(
-        graph
-    )
+    graph["agentsim.analysis.metrics"].add("agentsim.analysis.theory")
+    graph["agentsim.analysis.theory"] = {"agentsim.cli"}
+    chain = ["agentsim.analysis.metrics", "agentsim.analysis.theory", "agentsim.cli"]
+    assert chain in forbidden_chains(graph)
     graph = {module: set(imports) for module, imports in GRAPH.items()}
     graph["agentsim.model"].add("agentsim.config.scenario")  # as before build_model moved
     assert ["agentsim.model", "agentsim.config.scenario"] in forbidden_chains(graph)
@@ -245,6 +243,8 @@ def test_result_is_shared_by_engines_and_sinks_which_import_neither_back():
 def _exception_classes() -> list[tuple[str, type]]:
     found = []
     for module in MODULES:
+        if module.endswith(".__main__"):  # importing it runs the command line
+            continue
         namespace = importlib.import_module(module)
         for _, value in inspect.getmembers(namespace, inspect.isclass):
             if issubclass(value, BaseException) and value.__module__ == module:
@@ -263,7 +263,7 @@ def test_every_exception_and_warning_class_lives_in_errors():
     ("module", "name"),
     [
         ("agentsim.batch.sweep", "SweepError"),
-        ("agentsim.cli_batch", "UsageError"),
+        ("agentsim.cli.batch", "UsageError"),
         ("agentsim.cli", "Terminated"),
     ],
 )

@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 from conftest import one_line_error
 
-from agentsim import cli, cli_batch
+from agentsim import cli
+from agentsim.cli import batch as cli_batch
 from agentsim.cli import main
 from agentsim.errors import OutputError
 from agentsim.io import output

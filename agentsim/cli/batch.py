@@ -20,12 +20,12 @@ from agentsim.batch.compare import compare_lines, record_variants
 from agentsim.batch.executors import ExecutorSpec, open_executor, parse_executor
 from agentsim.batch.expect import check_scenario
 from agentsim.batch.sweep import Plan, SweepResult, execute, plan
+from agentsim.cli.progress import ProgressBar
 from agentsim.config.scenario import load_scenario
 from agentsim.engines import ENGINES
 from agentsim.errors import AgentsimError, AgentsimWarning, UsageError
 from agentsim.io.sweep_output import SWEEP_FILES, table_lines, write_sweep
 from agentsim.io.transaction import preflight
-from agentsim.progress import ProgressBar
 
 __all__ = ["COMMANDS", "ProgressBar", "UsageError", "add_parsers"]
 

@@ -1,7 +1,9 @@
 """The ``agentsim`` command line: ``run`` a scenario, ``check`` one without simulating.
 
 ``sweep``, ``compare`` and ``test`` (many runs of a scenario) live in
-:mod:`agentsim.cli_batch`.
+:mod:`agentsim.cli.batch`; the progress bars in :mod:`agentsim.cli.progress`,
+per-cluster listings in :mod:`agentsim.cli.listing`.  ``python -m agentsim.cli``
+runs :func:`main` (``__main__.py``), as does the installed ``agentsim``.
 
 Any error the user caused (a bad scenario, an impossible network, an
 unwritable output directory) is printed as one line on stderr and exits with
@@ -23,9 +25,12 @@ from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from agentsim import __version__, cli_batch
+from agentsim import __version__
 from agentsim.analysis import theory
 from agentsim.analysis.metrics import MEASURES
+from agentsim.cli import batch
+from agentsim.cli.listing import LIMIT, per_cluster
+from agentsim.cli.progress import Progress, print_above
 from agentsim.config.build import build_model
 from agentsim.config.scenario import Scenario, load_scenario
 from agentsim.delays import iterations_text
@@ -33,9 +38,7 @@ from agentsim.engines import ENGINES, Result, simulate
 from agentsim.errors import AgentsimError, AgentsimWarning, Terminated, toml_value
 from agentsim.io.output import RUN_FILES, write_outputs
 from agentsim.io.transaction import Outputs, preflight
-from agentsim.listing import LIMIT, per_cluster
 from agentsim.model import Model
-from agentsim.progress import Progress, print_above
 from agentsim.sinks import Sinks
 
 __all__ = ["main"]
@@ -201,7 +204,7 @@ def _parser() -> argparse.ArgumentParser:
         "simulate, without simulating.",
     )
     scenario_args(check)
-    cli_batch.add_parsers(sub, scenario_args)
+    batch.add_parsers(sub, scenario_args)
     return parser
 
 
@@ -315,7 +318,7 @@ def _sigterm_as_interrupt() -> Iterator[None]:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``agentsim`` console script; returns the exit status."""
     args = _parser().parse_args(argv)
-    commands = {"run": _run, "check": _check, **cli_batch.COMMANDS}
+    commands = {"run": _run, "check": _check, **batch.COMMANDS}
     with _one_line_warnings(), _sigterm_as_interrupt():
         try:
             return commands[args.command](args)
@@ -331,7 +334,3 @@ def main(argv: Sequence[str] | None = None) -> int:
         except BrokenPipeError:  # e.g. ``agentsim check ... | head``: the reader left
             os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
             return 128 + signal.SIGPIPE
-
-
-if __name__ == "__main__":
-    sys.exit(main())
