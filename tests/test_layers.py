@@ -26,67 +26,42 @@ import agentsim
 PACKAGE = Path(agentsim.__file__).resolve().parent
 
 CORE = (
-    "agentsim.network",
-    "agentsim.topology",
-    "agentsim.weights",
+    "agentsim.network",  # topology, weights and the clustered network
     "agentsim.model",
-    "agentsim.scheduler",
-    "agentsim.channels",
-    "agentsim.agents",
-    "agentsim.engines",
+    "agentsim.delays",
+    "agentsim.engines",  # base, matrix, and des/: its scheduler, channels and agents
     "agentsim.algorithms",
-    "agentsim.metrics",
+    "agentsim.analysis.metrics",  # the measures the engines record
     "agentsim.result",
     "agentsim.sinks",
 )
 """The simulation core; a name stands for the module or the package and all it holds."""
 
 FORBIDDEN = {
-    "configuration parsing": (
-        "agentsim.scenario",
-        "agentsim.validate",
-        "agentsim.overrides",
-        "agentsim.vary",
-        # the declarative scenario schema: keys, key types, rules, the README's key table
-        "agentsim.schema",
-        "agentsim.keytypes",
-        "agentsim.scenario_keys",
-        "agentsim.scenario_rules",
-        "agentsim.keytable",
-        "agentsim.graphs",  # the graph kinds' parameters as schema keys
-    ),
+    # scenario files, the declarative schema (keys, key types, rules, the README's key
+    # table, the graph kinds' parameters), validation, --set and --vary, the memory
+    # budget and build_model (Scenario -> Model)
+    "configuration": ("agentsim.config",),
     "batch runs": (
-        "agentsim.sweep",
-        "agentsim.executors",
-        "agentsim.compare",
-        "agentsim.expect",
+        "agentsim.batch",  # sweep, executors, compare, expect
         "agentsim.reproduce",  # runs the paper's claims as sweeps
     ),
-    "I/O": (
-        "agentsim.output",
-        "agentsim.transaction",
-        "agentsim.sweep_output",
-        "agentsim.rerun_output",
-    ),
-    "the command line": ("agentsim.cli", "agentsim.cli_batch", "agentsim.progress"),
+    "I/O": ("agentsim.io",),  # output, transaction, sweep_output, rerun/
+    "the command line": ("agentsim.cli",),  # main, batch, progress, listing
 }
 """What the core must not import, by layer."""
 
 SUPPORT = (
     "agentsim",  # the package: its public API, imports everything
     "agentsim.errors",
-    "agentsim.listing",
-    "agentsim.budget",
-    "agentsim.theory",
-    "agentsim.bounds",
-    "agentsim.verdict",
+    "agentsim.analysis",  # the package, which imports none of its modules
+    "agentsim.analysis.theory",
+    "agentsim.analysis.bounds",
+    "agentsim.analysis.verdict",
 )
 """Neither core nor forbidden: helpers the core may import, if they keep to the contract."""
 
-ALLOWED = {
-    ("agentsim.model", "agentsim.scenario"): "build_model(scenario) reads a parsed Scenario",
-    ("agentsim.model", "agentsim.budget"): "build_model checks the Scenario's memory estimate",
-}
+ALLOWED: dict[tuple[str, str], str] = {}
 """Known violations, each a direct import ``(module, imported)`` with its reason.
 
 They are ignored, and only they: any other path from the core to a forbidden
@@ -189,20 +164,26 @@ def test_the_core_imports_no_configuration_batch_io_or_cli():
 
 def test_the_check_finds_a_new_violation_however_indirect():
     graph = {module: set(imports) for module, imports in GRAPH.items()}
-    graph["agentsim.metrics"].add("agentsim.listing")
-    graph["agentsim.listing"] = {"agentsim.cli"}
-    assert ["agentsim.metrics", "agentsim.listing", "agentsim.cli"] in forbidden_chains(graph)
-    assert forbidden_chains(GRAPH, allowed={})  # without the allowlist, model.py is caught
+    graph["agentsim.analysis.metrics"].add("agentsim.analysis.theory")
+    graph["agentsim.analysis.theory"] = {"agentsim.cli"}
+    chain = ["agentsim.analysis.metrics", "agentsim.analysis.theory", "agentsim.cli"]
+    assert chain in forbidden_chains(graph)
+    graph = {module: set(imports) for module, imports in GRAPH.items()}
+    graph["agentsim.model"].add("agentsim.config.scenario")  # as before build_model moved
+    assert ["agentsim.model", "agentsim.config.scenario"] in forbidden_chains(graph)
+    assert ["agentsim.engines", "agentsim.model", "agentsim.config.scenario"] in forbidden_chains(
+        graph
+    )
 
 
 def test_imports_are_read_wherever_they_are():
-    assert "agentsim.engines.base" in GRAPH["agentsim.engines.des"]
+    assert "agentsim.engines.base" in GRAPH["agentsim.engines.des.engine"]
     assert "agentsim.engines.des" in GRAPH["agentsim.engines"]  # from agentsim.engines import des
-    assert "agentsim.rerun_output" in GRAPH["agentsim.cli"]  # inside a function
-    assert "agentsim.scenario" in GRAPH["agentsim.rerun_output.text"]  # under TYPE_CHECKING
-    assert "agentsim.engines.base" in ON_IMPORT["agentsim.engines.des"]
-    assert "agentsim.rerun_output" not in ON_IMPORT["agentsim.cli"]
-    assert "agentsim.scenario" not in ON_IMPORT["agentsim.rerun_output.text"]
+    assert "agentsim.io.rerun" in GRAPH["agentsim.cli"]  # inside a function
+    assert "agentsim.config.scenario" in GRAPH["agentsim.io.rerun.text"]  # under TYPE_CHECKING
+    assert "agentsim.engines.base" in ON_IMPORT["agentsim.engines.des.engine"]
+    assert "agentsim.io.rerun" not in ON_IMPORT["agentsim.cli"]
+    assert "agentsim.config.scenario" not in ON_IMPORT["agentsim.io.rerun.text"]
 
 
 def test_every_allowed_violation_still_exists():
@@ -236,9 +217,12 @@ def _cyclic(graph: dict[str, set[str]], modules: set[str]) -> list[str]:
 def test_the_core_has_no_import_cycle():
     core = {m for m in ON_IMPORT if _within(m, CORE)}
     assert not _cyclic(ON_IMPORT, core), "import cycles in the core"
+    # nor under TYPE_CHECKING: the algorithms name Delays (agentsim.delays) and a
+    # ModelView, not engines.base.Delays and model.Model, which import them back
+    assert not _cyclic(GRAPH, core), "import cycles in the core, counting annotations"
     fake = {m: set(imports) for m, imports in ON_IMPORT.items()}
-    fake["agentsim.metrics"].add("agentsim.sinks")
-    assert _cyclic(fake, core) == ["agentsim.metrics", "agentsim.result", "agentsim.sinks"]
+    fake["agentsim.analysis.metrics"].add("agentsim.sinks")
+    assert _cyclic(fake, core) == ["agentsim.analysis.metrics", "agentsim.result", "agentsim.sinks"]
 
 
 def test_result_is_shared_by_engines_and_sinks_which_import_neither_back():
@@ -259,6 +243,8 @@ def test_result_is_shared_by_engines_and_sinks_which_import_neither_back():
 def _exception_classes() -> list[tuple[str, type]]:
     found = []
     for module in MODULES:
+        if module.endswith(".__main__"):  # importing it runs the command line
+            continue
         namespace = importlib.import_module(module)
         for _, value in inspect.getmembers(namespace, inspect.isclass):
             if issubclass(value, BaseException) and value.__module__ == module:
@@ -276,8 +262,8 @@ def test_every_exception_and_warning_class_lives_in_errors():
 @pytest.mark.parametrize(
     ("module", "name"),
     [
-        ("agentsim.sweep", "SweepError"),
-        ("agentsim.cli_batch", "UsageError"),
+        ("agentsim.batch.sweep", "SweepError"),
+        ("agentsim.cli.batch", "UsageError"),
         ("agentsim.cli", "Terminated"),
     ],
 )

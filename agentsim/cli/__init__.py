@@ -1,0 +1,336 @@
+"""The ``agentsim`` command line: ``run`` a scenario, ``check`` one without simulating.
+
+``sweep``, ``compare`` and ``test`` (many runs of a scenario) live in
+:mod:`agentsim.cli.batch`; the progress bars in :mod:`agentsim.cli.progress`,
+per-cluster listings in :mod:`agentsim.cli.listing`.  ``python -m agentsim.cli``
+runs :func:`main` (``__main__.py``), as does the installed ``agentsim``.
+
+Any error the user caused (a bad scenario, an impossible network, an
+unwritable output directory) is printed as one line on stderr and exits with
+status 2, without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import os
+import re
+import signal
+import sys
+import threading
+import warnings
+from collections import Counter
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import NoReturn
+
+from agentsim import __version__
+from agentsim.analysis import theory
+from agentsim.analysis.metrics import MEASURES
+from agentsim.cli import batch
+from agentsim.cli.listing import LIMIT, per_cluster
+from agentsim.cli.progress import Progress, print_above
+from agentsim.config.build import build_model
+from agentsim.config.scenario import Scenario, load_scenario
+from agentsim.delays import iterations_text
+from agentsim.engines import ENGINES, Result, simulate
+from agentsim.errors import AgentsimError, AgentsimWarning, Terminated, toml_value
+from agentsim.io.output import RUN_FILES, write_outputs
+from agentsim.io.transaction import Outputs, preflight
+from agentsim.model import Model
+from agentsim.sinks import Sinks
+
+__all__ = ["main"]
+
+USER_ERROR = 2
+RERUN_URL = "rerun+http://127.0.0.1:9876/proxy"  # io.rerun.DEFAULT_URL, not importing rerun
+_ASSUMPTION = re.compile(r"Assumption \d+")
+
+
+def _format_time(k: int | None, dt: float) -> str:
+    if k is None:
+        return "not reached"
+    return f"{k} iterations ({k * dt:g} s)"
+
+
+def violation_lines(violations: Sequence[str], limit: int = LIMIT) -> list[str]:
+    """One line per violation, or, beyond ``limit`` of them, the first few and a count.
+
+    >>> violation_lines(["Assumption 1: cluster 0", "Assumption 1: cluster 1"])
+    ['violation  Assumption 1: cluster 0', 'violation  Assumption 1: cluster 1']
+    >>> many = [f"Assumption 1: cluster {a}" for a in range(130)] + ["Assumption 3: leaders"]
+    >>> violation_lines(many)[-1]
+    'violation  ... and 128 more, 131 in all (Assumption 1: 130, Assumption 3: 1)'
+    """
+    shown = violations if len(violations) <= limit else violations[: limit // 2]
+    lines = [f"violation  {v}" for v in shown]
+    if len(shown) < len(violations):
+        counts = Counter(m[0] for v in violations if (m := _ASSUMPTION.search(v)))
+        which = ", ".join(f"{name}: {n}" for name, n in sorted(counts.items()))
+        rest = len(violations) - len(shown)
+        lines.append(f"violation  ... and {rest} more, {len(violations)} in all ({which})")
+    return lines
+
+
+def describe(scenario: Scenario, model: Model) -> list[str]:
+    """What a scenario simulates, one line per aspect (the output of ``check``)."""
+    net = model.network
+    c, lead = scenario.clusters, scenario.leaders
+    sizes = per_cluster(net.sizes)
+    edges = per_cluster([g.number_of_edges() for g in net.follower_graphs])
+    pairs = [
+        f"{lat:g} s -> {iterations_text(d)}"
+        for lat, d in zip(model.cluster_latency, model.cluster_delay, strict=True)
+    ]
+    delays = per_cluster(pairs)
+    graphs = len(net.schedule.graphs)
+    lines = [
+        f"scenario   {scenario.name} ({scenario.source}), seed {scenario.seed}",
+        f"agents     {net.n_agents} in {net.n_clusters} clusters, sizes {sizes} (with leader)",
+        f"followers  graph {toml_value(c.graph)}, edges per cluster {edges}, "
+        f"weights {toml_value(c.weights)}",
+        f"leaders    graph {toml_value(lead.graph)} ({graphs} distinct), "
+        f"weights {toml_value(lead.weights)}, "
+        f"agents {per_cluster(net.leaders.tolist())}",
+        f"delays     leaders tau = {model.leader_latency:g} s -> "
+        f"{iterations_text(model.leader_delay)} iterations; "
+        f"clusters tau_a = {delays} iterations",
+        f"algorithm  {model.algorithm.describe()}",
+        f"time       {model.iterations} iterations of dt = {model.dt:g} s "
+        f"({model.iterations * model.dt:g} s); states of dim {model.dim}",
+        f"tolerance  {model.tolerance:g}",
+    ]
+    if model.violations:
+        lines += violation_lines(model.violations)
+    else:
+        lines.append("assumptions 1-3 hold")
+    return lines + theory.describe(theory.analyse(model))
+
+
+def report(result: Result) -> list[str]:
+    """The summary ``run`` prints: what ran, when each measure reached tolerance, cost."""
+    model = result.model
+    times = result.times()
+    final = result.measures.final()
+    lines = [
+        f"engine     {result.engine}, algorithm {model.algorithm.name}: "
+        f"{model.network.n_agents} agents, "
+        f"{model.network.n_clusters} clusters, delays in iterations: "
+        f"leaders {iterations_text(model.leader_delay)}, "
+        f"clusters {per_cluster([iterations_text(d) for d in model.cluster_delay])}",
+        f"{'measure':10} {'final':>10}   time to {model.tolerance:g}",
+    ]
+    lines += [
+        f"{name:10} {final[name]:10.3e}   {_format_time(times[name], model.dt)}"
+        for name in MEASURES
+    ]
+    if result.messages:
+        m = result.messages
+        lines.append(
+            f"messages   {m['sent']} sent, {m['delivered']} delivered, {m['in_flight']} in flight"
+        )
+    lines.append(f"wall       {result.wall_seconds:.3f} s")
+    return lines
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with errors in two lines: a short usage line, then the error."""
+
+    def error(self, message: str) -> NoReturn:
+        positionals = [a.metavar or a.dest for a in self._get_positional_actions()]
+        usage = " ".join([self.prog, "[options]", *map(str, positionals)])
+        self.exit(USER_ERROR, f"usage: {usage} (see --help)\n{self.prog}: error: {message}\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = Parser(
+        prog="agentsim",
+        description="Simulate two-time-scale consensus over clustered networks with delays.",
+    )
+    parser.add_argument("--version", action="version", version=f"agentsim {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def scenario_args(p: argparse.ArgumentParser) -> None:
+        p.add_argument("scenario", metavar="SCENARIO", help="scenario file (TOML)")
+        p.add_argument(
+            "--set",
+            dest="overrides",
+            action="append",
+            default=[],
+            metavar="KEY=VALUE",
+            help="override a scenario key by its dotted name, e.g. leaders.latency=5 "
+            "(repeatable; VALUE is a TOML value)",
+        )
+
+    run = sub.add_parser(
+        "run",
+        help="simulate a scenario and print a summary",
+        description="Simulate a scenario, print a summary, optionally write outputs.",
+    )
+    scenario_args(run)
+    run.add_argument(
+        "--engine",
+        choices=sorted(ENGINES),
+        default="des",
+        help="des: SimPy agents and messages (default); matrix: vectorised recursion",
+    )
+    run.add_argument(
+        "--out",
+        metavar="DIR",
+        help="write trajectory.npz, network.npz and summary.json into DIR",
+    )
+    run.add_argument(
+        "--rrd",
+        metavar="FILE",
+        help="save a Rerun recording of the run to FILE (open it with: rerun FILE)",
+    )
+    run.add_argument(
+        "--spawn",
+        action="store_true",
+        help="open a Rerun viewer and stream the run to it as it runs",
+    )
+    run.add_argument(
+        "--connect",
+        nargs="?",
+        const=RERUN_URL,
+        metavar="URL",
+        help=f"stream the run to a Rerun viewer that is already running (default {RERUN_URL})",
+    )
+    check = sub.add_parser(
+        "check",
+        help="validate a scenario and show what it would simulate",
+        description="Validate a scenario file and its network, and print what it would "
+        "simulate, without simulating.",
+    )
+    scenario_args(check)
+    batch.add_parsers(sub, scenario_args)
+    return parser
+
+
+def _simulate(
+    args: argparse.Namespace, scenario: Scenario, model: Model, outputs: Outputs
+) -> Result:
+    """Simulate, streaming to Rerun when ``--rrd``/``--spawn``/``--connect`` ask for it.
+
+    Only then is rerun imported.  The ``des`` engine streams every iteration
+    as it completes; ``matrix`` is done in moments and sends its finished
+    trajectory in one go.  :func:`~agentsim.engines.simulate` pauses the
+    garbage collector for the run, as for every caller.
+
+    The ``--rrd`` recording goes to the file ``outputs`` stages, put in place
+    when ``outputs`` commits.
+    """
+    progress = Progress()
+    try:
+        if outputs.rrd is None and not args.spawn and args.connect is None:
+            return simulate(model, args.engine, progress)
+        from agentsim.io import rerun as rerun_output
+
+        where = {"outputs": outputs, "spawn": args.spawn, "connect": args.connect}
+        with rerun_output.recording_session("agentsim", **where) as recording:
+            live = args.engine == "des"
+            sink = rerun_output.RerunSink(recording, scenario=scenario, live=live)
+            return simulate(model, args.engine, Sinks([progress, sink]))
+    finally:
+        progress.close()  # a run that fails leaves no bar behind
+
+
+def _run(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario, args.overrides)
+    outputs = preflight(out=args.out, rrd=args.rrd, files=RUN_FILES)
+    if args.spawn:
+        from agentsim.io.rerun.recording import check_spawn
+
+        check_spawn()
+    model = build_model(scenario)
+    warning = theory.lemma2_warning(theory.analyse(model))
+    if warning:
+        print(f"agentsim: warning: {warning}", file=sys.stderr)
+    with outputs:  # --out and --rrd appear together at the end, or not at all
+        result = _simulate(args, scenario, model, outputs)
+        for line in report(result):
+            print(line)
+        written = [] if args.out is None else write_outputs(outputs, result, scenario, __version__)
+    if args.rrd is not None:
+        print(f"recorded   {args.rrd} (open it with: rerun {args.rrd})")
+    if written:
+        print(f"wrote      {', '.join(str(p) for p in written)}")
+    return 0
+
+
+def _check(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario, args.overrides)
+    model = build_model(scenario)
+    for line in describe(scenario, model):
+        print(line)
+    return 0
+
+
+def _terminate(signum, frame) -> None:
+    raise Terminated
+
+
+def warning_line(message: warnings.WarningMessage) -> str:
+    """A warning as one line: agentsim's own by their message, others by category and place."""
+    text = " ".join(str(message.message).split())
+    if issubclass(message.category, AgentsimWarning):
+        return f"agentsim: warning: {text}"
+    where = f"{Path(message.filename).name}:{message.lineno}"
+    return f"agentsim: warning: {message.category.__name__}: {text} ({where})"
+
+
+@contextlib.contextmanager
+def _one_line_warnings(stream=None) -> Iterator[None]:
+    """Print every warning raised inside as one line on ``stream``, each distinct line once.
+
+    Warnings are shown as they happen, never collected into a list that the
+    printing itself could grow.  Python's filters still decide what is shown;
+    agentsim's own warnings are always shown.
+    """
+    seen: set[str] = set()
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        text = warning_line(warnings.WarningMessage(message, category, filename, lineno))
+        if text not in seen:
+            seen.add(text)
+            print_above(text, stream or sys.stderr)  # not glued to a progress bar
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", AgentsimWarning)
+        warnings.showwarning = show
+        yield
+
+
+@contextlib.contextmanager
+def _sigterm_as_interrupt() -> Iterator[None]:
+    """Within: SIGTERM raises :class:`Terminated`, so ``finally`` blocks remove partial files."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``agentsim`` console script; returns the exit status."""
+    args = _parser().parse_args(argv)
+    commands = {"run": _run, "check": _check, **batch.COMMANDS}
+    with _one_line_warnings(), _sigterm_as_interrupt():
+        try:
+            return commands[args.command](args)
+        except AgentsimError as exc:
+            print(f"agentsim: error: {exc}", file=sys.stderr)
+            return USER_ERROR
+        except Terminated:
+            print("agentsim: terminated; no output was written", file=sys.stderr)
+            return 128 + signal.SIGTERM
+        except KeyboardInterrupt:
+            print("agentsim: interrupted; no output was written", file=sys.stderr)
+            return 130
+        except BrokenPipeError:  # e.g. ``agentsim check ... | head``: the reader left
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return 128 + signal.SIGPIPE

@@ -1,0 +1,369 @@
+"""Scenario files: load a TOML file, apply ``--set`` overrides, validate.
+
+A scenario describes one run of the model in ``MODEL.md``: the clustered
+network, the step sizes, the latencies and the initial values.  Times are in
+seconds (``dt``, latencies) or in iterations (``iterations``, ``period``), as
+each field says.  Every key, its type, default and unit is declared once, in
+:mod:`agentsim.config.scenario_keys`; this module turns the tables that schema parses
+into the spec dataclasses below, whose defaults come from it too.  Every
+problem is a :class:`~agentsim.errors.ScenarioError` naming the file, the
+dotted key, the bad value and what would be valid.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+import tomllib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from agentsim.config import overrides as overrides_module
+from agentsim.config import scenario_keys as keys
+from agentsim.config.scenario_keys import (
+    ALGORITHM_NAMES,
+    CLUSTER_GRAPHS,
+    EXCLUDES,
+    INTEGER_KEYS,
+    LEADER_GRAPHS,
+    MAX_CLUSTERS,
+    SECTIONS,
+    TOP_KEYS,
+)
+from agentsim.config.scenario_rules import SWEEP_EXPECT, check_vary
+from agentsim.config.schema import ABSENT, REQUIRED, Table
+from agentsim.config.validate import Context, Edges, is_seq
+from agentsim.errors import MISSING, ScenarioError
+
+__all__ = [
+    "ALGORITHM_NAMES",
+    "CLUSTER_GRAPHS",
+    "EXCLUDES",
+    "INTEGER_KEYS",
+    "LEADER_GRAPHS",
+    "MAX_CLUSTERS",
+    "SECTIONS",
+    "SWEEP_EXPECT",
+    "TOP_KEYS",
+    "AlgorithmSpec",
+    "ClustersSpec",
+    "ExpectSpec",
+    "InitialSpec",
+    "LeadersSpec",
+    "MetricsSpec",
+    "Scenario",
+    "SweepSpec",
+    "TimeSpec",
+    "apply_overrides",
+    "check_vary",
+    "load_scenario",
+    "parse_scenario",
+]
+
+
+def _defaults(table: Table) -> dict[str, Any]:
+    """The schema's default of each key of ``table``; None for a required or absent key."""
+    return {k.name: None if k.default in (REQUIRED, ABSENT) else k.default for k in table.keys}
+
+
+_TIME, _ALGORITHM, _INITIAL = map(_defaults, (keys.TIME, keys.ALGORITHM, keys.INITIAL))
+_CLUSTERS, _LEADERS, _METRICS = map(_defaults, (keys.CLUSTERS, keys.LEADERS, keys.METRICS))
+_SWEEP, _TOP = map(_defaults, (keys.SWEEP, keys.SCENARIO))
+
+
+@dataclass(frozen=True, slots=True)
+class TimeSpec:
+    """``dt``: seconds per iteration (> 0); ``iterations``: number of iterations (>= 1).
+
+    ``record_every``: keep the states of every this many iterations (and the last)
+    in the trajectory; the measures are still computed at every iteration.
+    """
+
+    dt: float = _TIME["dt"]
+    iterations: int = _TIME["iterations"]
+    record_every: int = _TIME["record_every"]
+
+
+@dataclass(frozen=True, slots=True)
+class AlgorithmSpec:
+    """Which algorithm runs, and its parameters (MODEL.md, "Updates" and "A baseline").
+
+    ``name`` is ``"two_time_scale"`` (Algorithm 1) or ``"flat"``.  For
+    ``two_time_scale``: step sizes ``gamma`` (followers) and ``beta`` (leaders),
+    both in (0, 1], and ``self_term``, ``"delayed"`` (own value as old as the
+    neighbours') or ``"fresh"``.  For ``flat``: the step ``alpha`` in (0, 1].
+    Only the parameters of ``name`` are meaningful (:data:`ALGORITHM_NAMES`).
+    """
+
+    gamma: float = _ALGORITHM["gamma"]
+    beta: float = _ALGORITHM["beta"]
+    self_term: str = _ALGORITHM["self_term"]
+    name: str = _ALGORITHM["name"]
+    alpha: float = _ALGORITHM["alpha"]
+
+    def to_dict(self) -> dict[str, Any]:
+        """``name`` and the parameters that apply to it."""
+        return keys.ALGORITHM.render(_fields(self))
+
+
+@dataclass(frozen=True, slots=True)
+class InitialSpec:
+    """Initial states: uniform in ``[low, high)^dim``, or explicit ``values``.
+
+    ``values`` holds one ``dim``-tuple per agent, in agent order, or is None.
+    """
+
+    low: float = _INITIAL["low"]
+    high: float = _INITIAL["high"]
+    dim: int = _INITIAL["dim"]
+    values: tuple[tuple[float, ...], ...] | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class ClustersSpec:
+    """The clusters and their follower graphs.
+
+    Attributes
+    ----------
+    count : int
+        Number of clusters ``r``.
+    sizes : tuple of int
+        Agents per cluster, each including its leader (so ``sizes[a] - 1`` followers).
+    graph : str
+        Follower graph kind, one of :data:`CLUSTER_GRAPHS`.
+    neighbors, radius, p, max_tries, edges
+        Graph parameters; only those of ``graph`` are meaningful.  ``edges`` holds
+        one tuple of local follower pairs per cluster (or None).
+    weights : str
+        ``"metropolis"`` or ``"paper"``.
+    latency : tuple of float
+        Seconds, one per cluster; a single number is broadcast.
+    """
+
+    count: int
+    sizes: tuple[int, ...]
+    graph: str = _CLUSTERS["graph"]
+    neighbors: int = _CLUSTERS["neighbors"]
+    radius: float = _CLUSTERS["radius"]
+    p: float | None = _CLUSTERS["p"]
+    max_tries: int = _CLUSTERS["max_tries"]
+    edges: tuple[Edges, ...] | None = _CLUSTERS["edges"]
+    weights: str = _CLUSTERS["weights"]
+    latency: tuple[float, ...] | float = _CLUSTERS["latency"]
+
+    def __post_init__(self) -> None:
+        lat = self.latency
+        lat = tuple(map(float, lat)) if is_seq(lat) else (float(lat),) * self.count
+        object.__setattr__(self, "latency", lat)
+
+
+@dataclass(frozen=True, slots=True)
+class LeadersSpec:
+    """The leader graph ``G_C(k)``.
+
+    ``period`` is in iterations; ``latency`` (the paper's tau) in seconds.  Only the
+    parameters of ``graph`` are meaningful: ``edges`` (cluster index pairs) for
+    ``"edges"``, ``graphs`` and ``period`` for ``"switching"``, ``p``, ``period`` and
+    ``max_tries`` for ``"random"``.
+    """
+
+    graph: str = _LEADERS["graph"]
+    edges: Edges | None = _LEADERS["edges"]
+    graphs: tuple[str, ...] | None = _LEADERS["graphs"]
+    period: int = _LEADERS["period"]
+    p: float = _LEADERS["p"]
+    max_tries: int = _LEADERS["max_tries"]
+    weights: str = _LEADERS["weights"]
+    latency: float = _LEADERS["latency"]
+
+
+@dataclass(frozen=True, slots=True)
+class MetricsSpec:
+    """``tolerance``: the agreement threshold eps (> 0)."""
+
+    tolerance: float = _METRICS["tolerance"]
+
+
+@dataclass(frozen=True, slots=True)
+class SweepSpec:
+    """The sweep a scenario file holds (run by ``agentsim sweep`` without ``--vary``).
+
+    ``vary``: ``"KEY=SPEC"`` strings, as for ``--vary``; ``replicates`` >= 1 seeds per
+    point; ``measure``: whose time to tolerance the ``[expect]`` fit keys check.
+    """
+
+    vary: tuple[str, ...]
+    replicates: int = _SWEEP["replicates"]
+    measure: str = _SWEEP["measure"]
+
+
+@dataclass(frozen=True, slots=True)
+class ExpectSpec:
+    """What a run of the scenario must show (``agentsim test``), as ``(key, value)`` pairs.
+
+    Keys (see :mod:`agentsim.batch.expect`): ``consensus``, ``oscillates`` (bool);
+    ``verdict``, ``oscillation`` (:mod:`agentsim.analysis.verdict` names); ``<measure>_time_min``,
+    ``<measure>_time_max`` (seconds) and ``<measure>_final_max``; with a ``[sweep]``:
+    ``sweep_consensus``, ``slope_min``, ``slope_max``, ``r2_min``.
+    """
+
+    checks: tuple[tuple[str, Any], ...] = ()
+
+    def as_dict(self) -> dict[str, Any]:
+        return dict(self.checks)
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Scenario:
+    """A validated scenario.
+
+    ``source`` (file path), ``raw`` (the data it was parsed from, before
+    overrides; None when built directly) and ``overrides`` (the ``--set``
+    strings applied to ``raw``) do not take part in ``==``.
+    """
+
+    name: str
+    description: str = _TOP["description"]
+    seed: int = _TOP["seed"]
+    allow_assumption_violations: bool = _TOP["allow_assumption_violations"]
+    time: TimeSpec = field(default_factory=TimeSpec)
+    algorithm: AlgorithmSpec = field(default_factory=AlgorithmSpec)
+    initial: InitialSpec = field(default_factory=InitialSpec)
+    clusters: ClustersSpec
+    leaders: LeadersSpec = field(default_factory=LeadersSpec)
+    metrics: MetricsSpec = field(default_factory=MetricsSpec)
+    sweep: SweepSpec | None = None
+    expect: ExpectSpec = field(default_factory=ExpectSpec)
+    source: str = field(default="<scenario>", compare=False)
+    raw: Mapping | None = field(default=None, compare=False, repr=False)
+    overrides: tuple[str, ...] = field(default=(), compare=False, repr=False)
+
+    @property
+    def n_agents(self) -> int:
+        """Total number of agents ``N`` (leaders included)."""
+        return sum(self.clusters.sizes)
+
+    def origin(self, key: str) -> str:
+        """Where the value of dotted ``key`` came from: ``"--set"``, or the file.
+
+        >>> parse_scenario({"name": "a", "clusters": {"count": 1, "size": 2}}, "a.toml",
+        ...                ["leaders.latency=3"]).origin("leaders.latency[0]")
+        '--set'
+        """
+        bare = key.split("[")[0]
+        if any(text.partition("=")[0].strip() == bare for text in self.overrides):
+            return "--set"
+        return self.source
+
+    def to_dict(self) -> dict[str, Any]:
+        """The fully resolved scenario as plain JSON-serialisable data (no ``source``).
+
+        Rendered by the schema: only the keys that apply (the parameters of the
+        graph kinds and of the algorithm in use), ``sizes`` rather than ``size``.
+        """
+        initial = _fields(self.initial)
+        if self.initial.values is None:
+            del initial["values"]
+        else:
+            del initial["low"], initial["high"]
+            if self.initial.dim == 1:
+                initial["values"] = [row[0] for row in self.initial.values]
+        tables: dict[str, Any] = {
+            **{k: getattr(self, k) for k in TOP_KEYS},
+            **{s: _fields(getattr(self, s)) for s in ("time", "algorithm", "clusters")},
+            "initial": initial,
+            **{s: _fields(getattr(self, s)) for s in ("leaders", "metrics")},
+        }
+        if self.sweep is not None:
+            tables["sweep"] = _fields(self.sweep)
+        if self.expect.checks:
+            tables["expect"] = self.expect.as_dict()
+        out = keys.SCENARIO.render(tables)
+        if "expect" in out:  # in the order the file gave them, as parsed
+            out["expect"] = {k: out["expect"][k] for k, _ in self.expect.checks}
+        return out
+
+
+def _fields(spec: Any) -> dict[str, Any]:
+    return {f.name: getattr(spec, f.name) for f in fields(spec)}
+
+
+def apply_overrides(data: dict, overrides: Sequence[str], source: str = "--set") -> dict:
+    """Return a new nested dict: ``data`` with each ``"dotted.key=value"`` applied.
+
+    The value is read as a TOML value (a bare word that is not one is a plain
+    string).  An override of a key of :data:`EXCLUDES` drops the keys it excludes
+    that came from ``data``: a new ``graph`` drops the parameters of other graph
+    kinds, ``size`` drops ``sizes`` (and back), ``values`` drops ``low`` and ``high``.
+    """
+    return overrides_module.apply(data, overrides, source, SECTIONS, TOP_KEYS, EXCLUDES)[0]
+
+
+def parse_scenario(
+    data: Mapping, source: str = "<scenario>", overrides: Sequence[str] = ()
+) -> Scenario:
+    """Validate scenario ``data`` (as read from TOML), after ``overrides``.
+
+    Parameters
+    ----------
+    data : Mapping
+        The scenario's tables and keys.
+    source : str
+        Where ``data`` came from, for error messages.
+    overrides : sequence of str
+        ``"dotted.key=value"`` strings, see :func:`apply_overrides`.
+
+    Returns
+    -------
+    Scenario
+
+    Examples
+    --------
+    >>> s = parse_scenario({"name": "demo", "clusters": {"count": 3, "size": 20}},
+    ...                    overrides=["leaders.latency=10"])
+    >>> s.n_agents, s.clusters.sizes, s.leaders.latency, s.time.dt
+    (60, (20, 20, 20), 10.0, 1.0)
+    """
+    if not isinstance(data, Mapping):
+        raise ScenarioError(source, "", data, "a scenario must be a table of keys")
+    raw = copy.deepcopy(dict(data))
+    data, overridden = overrides_module.apply(
+        data, overrides, "--set", SECTIONS, TOP_KEYS, EXCLUDES
+    )
+    parsed = keys.SCENARIO.parse(Context(source, overridden), "", data)
+    expect = parsed["expect"]
+    order = [k for k in data.get("expect", {}) if k in expect]  # as the file gives them
+    sweep = parsed.get("sweep")
+    return Scenario(
+        **{k: parsed[k] for k in TOP_KEYS},
+        time=TimeSpec(**parsed["time"]),
+        algorithm=AlgorithmSpec(**parsed["algorithm"]),
+        initial=InitialSpec(**parsed["initial"]),
+        clusters=ClustersSpec(**parsed["clusters"]),
+        leaders=LeadersSpec(**parsed["leaders"]),
+        metrics=MetricsSpec(**parsed["metrics"]),
+        sweep=None if sweep is None else SweepSpec(**sweep),
+        expect=ExpectSpec(tuple((k, expect[k]) for k in order)),
+        source=source,
+        raw=raw,
+        overrides=tuple(overrides),
+    )
+
+
+def load_scenario(path: str | os.PathLike, overrides: Sequence[str] = ()) -> Scenario:
+    """Read the TOML scenario file at ``path`` and validate it (see :func:`parse_scenario`).
+
+    The file is UTF-8, with or without a byte order mark.
+    """
+    source = str(os.fspath(path))
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.loads(f.read().decode("utf-8-sig"))
+    except FileNotFoundError:
+        raise ScenarioError(source, "", MISSING, "no such scenario file") from None
+    except OSError as e:
+        raise ScenarioError(source, "", MISSING, f"cannot read: {e.strerror}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise ScenarioError(source, "", MISSING, f"not valid TOML: {e}") from None
+    return parse_scenario(data, source, overrides)

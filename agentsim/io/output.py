@@ -1,0 +1,125 @@
+"""What a run writes with ``--out``: ``trajectory.npz``, ``network.npz`` and ``summary.json``.
+
+The files are written all or nothing, with the command's recording, by
+:mod:`agentsim.io.transaction`.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+from agentsim.analysis import bounds
+from agentsim.analysis.metrics import MEASURES
+from agentsim.config.scenario import Scenario
+from agentsim.io.transaction import Outputs, Writer, write_files
+from agentsim.result import Result
+
+__all__ = [
+    "RUN_FILES",
+    "network_arrays",
+    "run_writers",
+    "summary",
+    "trajectory_arrays",
+    "write_outputs",
+]
+
+RUN_FILES = ("trajectory.npz", "network.npz", "summary.json")
+"""What ``agentsim run --out`` writes: an older directory holding only these may be replaced."""
+
+
+def trajectory_arrays(result: Result) -> dict[str, np.ndarray]:
+    """``x`` (recorded, N, dim); ``iteration`` and ``t`` (s) of its rows; ``cluster``; ``leaders``.
+
+    Without ``[time] record_every`` the rows are every iteration ``0..iterations``.
+    """
+    net = result.model.network
+    return {
+        "x": result.x,
+        "iteration": result.recorded,
+        "t": result.t,
+        "cluster": net.cluster,
+        "leaders": net.leaders,
+    }
+
+
+def network_arrays(result: Result) -> dict[str, np.ndarray]:
+    """``W`` (N, N) follower weights, leader rows zero; ``V`` (P, r, r); ``V_at`` (iterations,)."""
+    net = result.model.network
+    return {
+        "W": net.weight_matrix().toarray(),
+        "V": net.leader_weights,
+        "V_at": net.schedule.at,
+    }
+
+
+def _seconds(k: int | None, dt: float) -> float | None:
+    return None if k is None else k * dt
+
+
+def summary(result: Result, scenario: Scenario, version: str) -> dict:
+    """Everything needed to know what ran and what it measured, as JSON-ready data."""
+    model = result.model
+    times = result.times()
+    final = result.measures.final()
+    return {
+        "agentsim": version,
+        "engine": result.engine,
+        "source": scenario.source,
+        "seed": scenario.seed,
+        "scenario": scenario.to_dict(),
+        "agents": model.network.n_agents,
+        "clusters": model.network.n_clusters,
+        "dim": model.dim,
+        "dt_seconds": model.dt,
+        "iterations": model.iterations,
+        "delays_iterations": {
+            "clusters": list(model.cluster_delay),
+            "leaders": model.leader_delay,
+            "cluster_self": list(model.cluster_self_delay),
+            "leader_self": model.leader_self_delay,
+        },
+        "tolerance": model.tolerance,
+        "measures": {
+            name: {
+                "final": final[name],
+                "time_to_tolerance_iterations": times[name],
+                "time_to_tolerance_seconds": _seconds(times[name], model.dt),
+            }
+            for name in MEASURES
+        },
+        "messages": result.messages or None,
+        "assumption_violations": list(model.violations),
+        "theory": bounds.summary(model, result.x, result.measures.values, result.recorded),
+        "wall_seconds": result.wall_seconds,
+    }
+
+
+def _npz(arrays: dict[str, np.ndarray]) -> Writer:
+    return lambda f: np.savez(f, **arrays)
+
+
+def _json(data: dict) -> Writer:
+    return lambda f: f.write((json.dumps(data, indent=2, allow_nan=False) + "\n").encode())
+
+
+def run_writers(result: Result, scenario: Scenario, version: str) -> dict[str, Writer]:
+    """The writers of :data:`RUN_FILES`."""
+    return {
+        "trajectory.npz": _npz(trajectory_arrays(result)),
+        "network.npz": _npz(network_arrays(result)),
+        "summary.json": _json(summary(result, scenario, version)),
+    }
+
+
+def write_outputs(
+    target: str | os.PathLike | Outputs, result: Result, scenario: Scenario, version: str
+) -> list[Path]:
+    """Write ``trajectory.npz``, ``network.npz`` and ``summary.json`` into ``target``.
+
+    ``target`` as in :func:`write_files`.
+    """
+    return write_files(target, run_writers(result, scenario, version))

@@ -1,0 +1,284 @@
+"""The clustered network: who is in which cluster, who leads, who hears whom, with what weight.
+
+Agents are numbered ``0..N-1``; cluster ``a`` holds a contiguous block and its
+leader is the block's first agent (MODEL.md, "Network").  The network is
+built once per run, checked against the paper's Assumptions 1-3, and then
+shared read-only by the engines.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import cached_property
+
+import networkx as nx
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+
+from agentsim.errors import AssumptionError, AssumptionWarning, NetworkError, toml_value
+from agentsim.network.topology import LeaderSchedule, follower_graph, leader_schedule
+from agentsim.network.weights import RULES, edge_weights, weight_problems
+
+__all__ = ["Network", "build_network", "check_assumptions"]
+
+#: Violations warned one by one; beyond, the first half of these and one summary line.
+WARNED = 6
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class Network:
+    """A clustered network with its consensus weights.
+
+    The graphs are kept as edge arrays and the weights computed from them when
+    asked (both rules depend on degrees only), so a network of a million agents
+    costs arrays, not a million ``networkx`` nodes and dense blocks.
+
+    Attributes
+    ----------
+    sizes : tuple of int
+        Agents per cluster, leader included.
+    edges : tuple of numpy.ndarray
+        ``G_a`` of each cluster as an ``(m_a, 2)`` array of local follower
+        indices ``0..n_a-1`` (follower ``i`` of cluster ``a`` is agent
+        ``leaders[a] + 1 + i``), each undirected edge once.
+    follower_rule, leader_rule : str
+        The weight rules (``"metropolis"`` or ``"paper"``).
+    schedule : LeaderSchedule
+        ``G_C(k)`` for every iteration.
+    positions : tuple of (numpy.ndarray or None)
+        Per cluster, the followers' points in the unit square when the graph
+        is geometric, else None.
+    """
+
+    sizes: tuple[int, ...]
+    edges: tuple[np.ndarray, ...]
+    follower_rule: str
+    schedule: LeaderSchedule
+    leader_rule: str
+    positions: tuple[np.ndarray | None, ...] = ()
+
+    @property
+    def n_agents(self) -> int:
+        return sum(self.sizes)
+
+    @property
+    def n_clusters(self) -> int:
+        return len(self.sizes)
+
+    @cached_property
+    def leaders(self) -> np.ndarray:
+        """Agent id of each cluster's leader, shape ``(r,)`` (read-only)."""
+        return _frozen(np.concatenate([[0], np.cumsum(self.sizes)[:-1]]).astype(int))
+
+    @cached_property
+    def cluster(self) -> np.ndarray:
+        """Cluster index of every agent, shape ``(N,)`` (read-only)."""
+        return _frozen(np.repeat(np.arange(self.n_clusters), self.sizes))
+
+    def followers(self, a: int) -> np.ndarray:
+        """Agent ids of the followers of cluster ``a``, in local index order."""
+        start = int(self.leaders[a])
+        return np.arange(start + 1, start + self.sizes[a])
+
+    def follower_graph(self, a: int) -> nx.Graph:
+        """``G_a`` as a ``networkx`` graph on local indices (with ``"pos"`` when geometric)."""
+        g = nx.empty_graph(self.sizes[a] - 1)
+        g.add_edges_from(self.edges[a].tolist())
+        pos = self.positions[a] if self.positions else None
+        if pos is not None:
+            nx.set_node_attributes(g, dict(enumerate(map(tuple, pos.tolist()))), "pos")
+        return g
+
+    def follower_weight(self, a: int) -> np.ndarray:
+        """``W_a``, dense, shape ``(n_a, n_a)``, indexed like :meth:`follower_graph`."""
+        return edge_weights(self.sizes[a] - 1, self.edges[a], self.follower_rule).toarray()
+
+    @cached_property
+    def follower_graphs(self) -> tuple[nx.Graph, ...]:
+        """Every ``G_a`` (see :meth:`follower_graph`); built on first use, for small networks."""
+        return tuple(self.follower_graph(a) for a in range(self.n_clusters))
+
+    @cached_property
+    def follower_weights(self) -> tuple[np.ndarray, ...]:
+        """Every ``W_a`` (see :meth:`follower_weight`); built on first use, for small networks."""
+        return tuple(self.follower_weight(a) for a in range(self.n_clusters))
+
+    @cached_property
+    def leader_matrices(self) -> tuple[sp.csr_array, ...]:
+        """``V`` of each of the schedule's distinct graphs, sparse ``(r, r)``."""
+        r = self.n_clusters
+        return tuple(
+            edge_weights(r, np.array(list(g.edges()), dtype=np.int64), self.leader_rule)
+            for g in self.schedule.graphs
+        )
+
+    @property
+    def leader_weights(self) -> np.ndarray:
+        """``V`` of each distinct leader graph, dense, shape ``(P, r, r)``."""
+        return np.stack([v.toarray() for v in self.leader_matrices])
+
+    def follower_edges(self) -> list[tuple[int, int]]:
+        """Every edge of every ``G_a``, as agent-id pairs."""
+        return [tuple(map(int, e)) for e in self._global_edges().tolist()]
+
+    def _global_edges(self) -> np.ndarray:
+        offsets = self.leaders + 1
+        parts = [e.astype(np.int64) + offsets[a] for a, e in enumerate(self.edges)]
+        return np.concatenate(parts) if parts else np.zeros((0, 2), dtype=np.int64)
+
+    def whole_edges(self, p: int) -> np.ndarray:
+        """The edges of the whole graph ``G(k)`` for the schedule's ``p``-th leader graph.
+
+        ``(m, 2)`` agent ids, each undirected edge once: every ``G_a`` edge, every
+        leader-follower pair of a cluster, and the leader edges of ``schedule.graphs[p]``
+        (the graph of the flat baseline, MODEL.md).
+        """
+        followers = np.flatnonzero(~np.isin(np.arange(self.n_agents), self.leaders))
+        pairs = np.stack([self.leaders[self.cluster[followers]], followers], axis=1)
+        g = self.schedule.graphs[p]
+        ab = np.array(list(g.edges()), dtype=np.int64).reshape(-1, 2)
+        parts = [self._global_edges(), pairs.astype(np.int64), self.leaders[ab].reshape(-1, 2)]
+        return np.concatenate(parts)
+
+    def weight_matrix(self) -> sp.csr_array:
+        """The ``(N, N)`` follower weights: ``W_a`` blocks, leader rows and columns zero."""
+        w = edge_weights(self.n_agents, self._global_edges(), self.follower_rule)
+        keep = np.ones(self.n_agents)
+        keep[self.leaders] = 0.0  # a leader has no G_a edges: the rule gives it w_ll = 1
+        return (sp.diags_array(keep) @ w).tocsr()
+
+
+def _tag(exc: NetworkError, section: str, values: dict, where: str) -> None:
+    """Tell ``exc`` which scenario table and graph it came from (``NetworkError.located``)."""
+    exc.section, exc.values, exc.where = section, dict(values), where
+
+
+def build_network(
+    sizes: Sequence[int],
+    follower_kind: str,
+    follower_params: dict,
+    follower_rule: str,
+    leader_kind: str,
+    leader_params: dict,
+    leader_rule: str,
+    iterations: int,
+    rng: np.random.Generator,
+) -> Network:
+    """Draw the graphs of a clustered network.
+
+    Follower graphs are drawn cluster by cluster, then the leader graphs, all
+    from ``rng``.  ``follower_params`` and ``leader_params`` are passed to
+    :func:`~agentsim.network.topology.follower_graph` and
+    :func:`~agentsim.network.topology.leader_schedule`; ``follower_params["edges"]``,
+    if present, holds one edge list per cluster.
+
+    Raises
+    ------
+    NetworkError
+        When a graph cannot be built; its ``section`` (``"clusters"`` or
+        ``"leaders"``), ``values`` and ``where`` say which, for
+        :meth:`~agentsim.errors.NetworkError.located`.
+    """
+    if follower_rule not in RULES or leader_rule not in RULES:
+        bad = follower_rule if follower_rule not in RULES else leader_rule
+        valid = ", ".join(map(toml_value, RULES))
+        raise NetworkError(f"unknown weight rule {toml_value(bad)}; valid: {valid}")
+    edges, positions = [], []
+    for a, size in enumerate(sizes):
+        params = dict(follower_params)
+        if "edges" in params:
+            params["edges"] = params["edges"][a]
+        try:
+            g = follower_graph(follower_kind, size - 1, rng, **params)
+        except NetworkError as exc:
+            _tag(exc, "clusters", follower_params, f"cluster {a}: ")
+            raise
+        edges.append(_frozen(np.array(list(g.edges()), dtype=np.int32).reshape(-1, 2)))
+        pos = nx.get_node_attributes(g, "pos")
+        positions.append(_frozen(np.array([pos[v] for v in range(size - 1)])) if pos else None)
+    try:
+        schedule = leader_schedule(leader_kind, len(sizes), iterations, rng, **leader_params)
+    except NetworkError as exc:
+        _tag(exc, "leaders", leader_params, "leader graph: ")
+        raise
+    return Network(
+        tuple(sizes), tuple(edges), follower_rule, schedule, leader_rule, tuple(positions)
+    )
+
+
+def _connected(n: int, edges: np.ndarray) -> bool:
+    if n <= 1:
+        return True
+    adjacency = sp.csr_array((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n))
+    return connected_components(adjacency, directed=False)[0] == 1
+
+
+def assumption_problems(
+    network: Network, follower_rule: str | None = None, leader_rule: str | None = None
+) -> list[str]:
+    """Every violation of Assumptions 1-3, one message each (empty when none).
+
+    The rules named in the messages default to the network's own.  Clusters are
+    checked one at a time, so a large network never holds all its ``W_a`` at once.
+    """
+    follower_rule = follower_rule or network.follower_rule
+    leader_rule = leader_rule or network.leader_rule
+    problems = []
+    for a in range(network.n_clusters):
+        where = f"cluster {a} (weights = {toml_value(follower_rule)})"
+        if not _connected(network.sizes[a] - 1, network.edges[a]):
+            problems.append(f"Assumption 1: {where}: follower graph is not connected")
+        found = weight_problems(network.follower_weight(a))
+        problems.extend(f"Assumption 1: {where}: W_a {p}" for p in found)
+    sched = network.schedule
+    for p, (g, m) in enumerate(zip(sched.graphs, network.leader_matrices, strict=True)):
+        its = sched.iterations_of(p)
+        if its.size == 0:
+            continue
+        where = f"leader graph {sched.labels[p]}, first used at iteration {int(its[0])}"
+        if not nx.is_connected(g):
+            problems.append(f"Assumption 3: {where}: not connected")
+        problems.extend(
+            f"Assumption 2: {where} (weights = {toml_value(leader_rule)}): V {q}"
+            for q in weight_problems(m)
+        )
+    return problems
+
+
+def check_assumptions(
+    network: Network,
+    follower_rule: str,
+    leader_rule: str,
+    allow: bool = False,
+    source: str = "<scenario>",
+) -> list[str]:
+    """Raise :class:`AssumptionError` on any violation, or warn when ``allow`` is set.
+
+    Messages start with ``source``, the scenario the network came from.  Beyond
+    :data:`WARNED` violations, the first few are warned one by
+    one and the rest in one summary line, so many clusters do not flood stderr.
+    Returns the list of violations (empty when the network satisfies all three).
+    """
+    found = list(assumption_problems(network, follower_rule, leader_rule))
+    if found and not allow:
+        raise AssumptionError(found, source)  # one line; every violation kept as attributes
+    problems = [f"{source}: {p}" for p in found]
+    shown = problems if len(problems) <= WARNED else problems[: WARNED // 2]
+    for p in shown:
+        warnings.warn(p, AssumptionWarning, stacklevel=2)
+    if len(shown) < len(problems):
+        rest = len(problems) - len(shown)
+        kinds = Counter(p.partition(":")[0] for p in found[len(shown) :])
+        counts = ", ".join(f"{kind}: {n}" for kind, n in sorted(kinds.items()))
+        summary = f"{source}: and {rest} more assumption violations ({counts}): see agentsim check"
+        warnings.warn(summary, AssumptionWarning, stacklevel=2)
+    return problems
