@@ -105,13 +105,13 @@ class Rule:
         self.inboxes = inboxes
         n, slots = update.n_agents, inboxes.sender.size
         heard: list[tuple[np.ndarray | None, list]] = []
-        for term in update.messages:
+        for message in update.messages:
             matrices = []
-            for m in term.matrices:
+            for m in message.matrices:
                 c = sp.coo_array(m)
                 at_slot = inboxes.slots(c.row, c.col)
                 matrices.append(sparse(c.row, at_slot, c.data, n, slots))
-            _join(heard, term.at, matrices)
+            _join(heard, message.at, matrices)
         own: dict[int, list[tuple[np.ndarray | None, list]]] = {}
         for term in update.selves:
             _join(own.setdefault(term.delay, []), term.at, list(term.diagonals))

@@ -69,7 +69,10 @@ def bound_curves(model: Model | Theory) -> dict[str, np.ndarray | str]:
     if th.reason is not None:
         return {key: NA + th.reason for key in statements(len(th.followers))}
     k = np.arange(th.iterations + 1)
-    lemma2 = 2.0 * th.eta**k * th.leaders_norm0 if th.lemma2 is None else None
+    lemma2 = None
+    if th.lemma2 is None:
+        assert th.eta is not None, "Lemma 2 applies only where its rate eta is defined"
+        lemma2 = 2.0 * th.eta**k * th.leaders_norm0
     curves: dict[str, np.ndarray | None] = {"leaders": None, "leader_spread": lemma2}
     if lemma2 is not None:
         curves["leaders"] = 2.0 * lemma2
@@ -84,15 +87,21 @@ def bound_curves(model: Model | Theory) -> dict[str, np.ndarray | str]:
         theorem.append(thm)
         if n:
             intra.append(l1 + l3)
-    whole = None if any(t is None for t in theorem) else np.max(theorem, axis=0)
+    proved = [t for t in theorem if t is not None]
+    whole = np.max(proved, axis=0) if len(proved) == len(theorem) else None
     curves["to_leader_average"] = whole
     curves["intra"] = np.max(intra, axis=0) if intra else np.zeros(k.size)
     curves["global"] = None if whole is None else 2.0 * whole
     reasons = _reasons(th)
-    return {
-        key: NA + reasons[key] if reasons[key] is not None else curve
-        for key, curve in curves.items()
-    }
+    out: dict[str, np.ndarray | str] = {}
+    for key, curve in curves.items():
+        reason = reasons[key]
+        if reason is not None:
+            out[key] = NA + reason
+        else:
+            assert curve is not None, f"{key}: a bound is missing only for a reason"
+            out[key] = curve
+    return out
 
 
 def _rows(v: np.ndarray) -> np.ndarray:

@@ -20,6 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 import simpy
+from numpy.typing import ArrayLike
 
 from agentsim.scheduler import Delivery
 
@@ -79,7 +80,7 @@ class Inboxes:
     def n_agents(self) -> int:
         return self.offsets.size - 1
 
-    def slots(self, receivers: Sequence[int], senders: Sequence[int]) -> np.ndarray:
+    def slots(self, receivers: ArrayLike, senders: ArrayLike) -> np.ndarray:
         """Global slot indices of the links ``senders[n] -> receivers[n]``."""
         receivers = np.asarray(receivers, dtype=np.int64)
         senders = np.asarray(senders, dtype=np.int64)

@@ -128,7 +128,7 @@ class Network:
 
     def follower_edges(self) -> list[tuple[int, int]]:
         """Every edge of every ``G_a``, as agent-id pairs."""
-        return [tuple(map(int, e)) for e in self._global_edges().tolist()]
+        return [(int(i), int(j)) for i, j in self._global_edges().tolist()]
 
     def _global_edges(self) -> np.ndarray:
         offsets = self.leaders + 1

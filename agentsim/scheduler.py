@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from fractions import Fraction
+from typing import TypeVar
 
 import simpy
 from simpy.events import URGENT
@@ -50,9 +51,16 @@ def delay_iterations(latency: float, dt: float) -> int:
     if not (dt > 0 and math.isfinite(dt)):
         raise ValueError(f"dt must be finite and > 0 seconds, got {dt!r}")
     ratio = latency / dt
-    exact = EXACT
     if math.isinf(ratio):
-        ratio, exact = Fraction(latency) / Fraction(dt), Fraction(EXACT)
+        return _ceil_unless_whole(Fraction(latency) / Fraction(dt), Fraction(EXACT))
+    return _ceil_unless_whole(ratio, EXACT)
+
+
+# Floats, or exact fractions where the float ratio overflows; one of them throughout.
+_Ratio = TypeVar("_Ratio", float, Fraction)
+
+
+def _ceil_unless_whole(ratio: _Ratio, exact: _Ratio) -> int:
     whole = round(ratio)
     if abs(ratio - whole) <= exact * max(1, whole):
         return int(whole)
@@ -82,7 +90,9 @@ class Delivery(simpy.events.Event):
     uses one per arrival iteration to deliver all its messages due then.
     """
 
-    def __init__(self, env: simpy.Environment, delay: int, callback: Callable):
+    # ``delay`` is a whole number of iterations, but the clock it is computed from,
+    # simpy's ``now``, is typed as a float.
+    def __init__(self, env: simpy.Environment, delay: float, callback: Callable):
         self.env = env
         self.callbacks = [callback]
         self._value = None

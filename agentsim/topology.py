@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from typing import TypedDict
 
 import networkx as nx
 import numpy as np
@@ -42,10 +43,19 @@ STATIC_LEADER_GRAPHS = ("path", "ring", "complete", "star")
 #: ``max_tries`` above this is an error, so that every run ends.
 MAX_TRIES = 10_000
 
+
+class _Defaults(TypedDict):
+    neighbors: int
+    radius: float
+    p: float
+    period: int
+    max_tries: int
+
+
 #: The default of each graph parameter, the one place it is written: the builders
 #: below take them, and the scenario schema's graph registry (:mod:`agentsim.graphs`)
 #: declares its keys' defaults from them.  A follower graph's ``p`` has none.
-DEFAULTS = {"neighbors": 2, "radius": 0.3, "p": 0.5, "period": 1, "max_tries": 100}
+DEFAULTS: _Defaults = {"neighbors": 2, "radius": 0.3, "p": 0.5, "period": 1, "max_tries": 100}
 
 
 def max_ring_neighbors(n: int) -> int:

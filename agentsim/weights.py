@@ -94,7 +94,7 @@ def weight_matrix(g: nx.Graph, rule: str) -> np.ndarray:
     return edge_weights(*_graph_edges(g), rule).toarray()
 
 
-def weight_problems(m: np.ndarray | sp.sparray) -> list[str]:
+def weight_problems(m: np.ndarray | sp.csr_array) -> list[str]:
     """What keeps ``m`` (dense or sparse) from being symmetric, doubly stochastic
     with a positive diagonal.
 
@@ -106,7 +106,7 @@ def weight_problems(m: np.ndarray | sp.sparray) -> list[str]:
     is not symmetric (|w_ij - w_ji| up to 0.1667)
     has column sums that differ from 1 by up to 0.333
     """
-    problems = []
+    problems: list[str] = []
     if m.shape[0] == 0:
         return problems
     lowest = float(m.min())

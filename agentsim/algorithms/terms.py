@@ -22,11 +22,15 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
+from typing import TypeAlias
 
 import numpy as np
 import scipy.sparse as sp
 
 __all__ = ["LinearUpdate", "MessageTerm", "Rows", "SelfTerm", "same_schedule", "sparse"]
+
+# A term's matrix: a message term's CSR array, or a self term's diagonal.
+_Sparse: TypeAlias = sp.csr_array | sp.dia_array
 
 
 def sparse(rows, cols, values, n: int, m: int | None = None) -> sp.csr_array:
@@ -82,11 +86,12 @@ class MessageTerm:
 
     def pattern(self) -> sp.csr_array:
         """Every link of the term over all schedule entries, as a 0/1 ``(N, N)`` array."""
-        out = None
+        out: sp.csr_array | None = None
         for m in self.matrices:
             ones = sp.csr_array(m, copy=True)
             ones.data = np.ones_like(ones.data)  # an explicit zero weight is still a link
             out = ones if out is None else sp.csr_array(out + ones)
+        assert out is not None, "a message term has at least one matrix"
         out.data = np.ones_like(out.data)
         return out
 
@@ -193,7 +198,8 @@ class LinearUpdate:
         Self terms join the message matrices as their diagonal; this is what the
         matrix engine evaluates (one sparse product per distinct delay and schedule).
         """
-        groups: list[tuple[int, np.ndarray | None, list]] = []
+        groups: list[tuple[int, np.ndarray | None, list[tuple[_Sparse, ...]]]] = []
+        every: list[tuple[int, np.ndarray | None, tuple[_Sparse, ...]]]
         every = [(t.delay, t.at, t.matrices) for t in self.messages]
         every += [
             (s.delay, s.at, tuple(sp.diags_array(c) for c in s.diagonals)) for s in self.selves
@@ -209,10 +215,11 @@ class LinearUpdate:
             count = max(len(p) for p in parts)
             sums = []
             for q in range(count):
-                total = None
+                total: _Sparse | None = None
                 for p in parts:
                     m = p[q if len(p) > 1 else 0]
                     total = m if total is None else total + m
+                assert total is not None, "a group has at least one term"
                 sums.append(sp.csr_array(total))
             yield delay, tuple(sums), at
 
@@ -244,6 +251,7 @@ class Rows:
         self.rows = np.flatnonzero(used) if used.sum() * 2 <= n else None
         self.diagonal = diagonal
         self.at = None if at is None else np.asarray(at, dtype=np.int64)
+        self.matrices: list[np.ndarray] | list[sp.csr_array]
         if diagonal:
             pick = slice(None) if self.rows is None else self.rows
             self.matrices = [np.asarray(m, dtype=float)[pick][:, None] for m in matrices]
