@@ -100,7 +100,8 @@ class NetworkError(AgentsimError):
 
     def __init__(self, message: str, params: tuple[str, ...] = (), summary: str = ""):
         self.message, self.params, self.summary = message, tuple(params), summary
-        self.section, self.values, self.where = "", {}, ""
+        self.values: dict[str, object] = {}
+        self.section, self.where = "", ""
         super().__init__(message)
 
     def located(self, source: str) -> NetworkError:

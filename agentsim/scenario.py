@@ -150,10 +150,12 @@ class ClustersSpec:
     max_tries: int = _CLUSTERS["max_tries"]
     edges: tuple[Edges, ...] | None = _CLUSTERS["edges"]
     weights: str = _CLUSTERS["weights"]
-    latency: tuple[float, ...] | float = _CLUSTERS["latency"]
+    # A single number is accepted too and broadcast here, so after construction the
+    # field is always a tuple: its annotation says what readers get.
+    latency: tuple[float, ...] = _CLUSTERS["latency"]
 
     def __post_init__(self) -> None:
-        lat = self.latency
+        lat: Any = self.latency  # as given: a number or a sequence of numbers
         lat = tuple(map(float, lat)) if is_seq(lat) else (float(lat),) * self.count
         object.__setattr__(self, "latency", lat)
 

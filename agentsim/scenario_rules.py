@@ -17,7 +17,7 @@ from typing import Any
 
 from agentsim import overrides
 from agentsim.errors import MISSING, ScenarioError, toml_value
-from agentsim.schema import Table
+from agentsim.schema import PerCluster, Table
 from agentsim.topology import max_ring_neighbors
 from agentsim.validate import Context, is_seq, kind_of
 from agentsim.vary import Vary, parse_vary
@@ -87,7 +87,9 @@ def cluster_edges(ctx: Context, table: Table, key: str, raw: Mapping, out: dict)
     """Follower indices of each cluster's edges in ``0..sizes[a] - 2``."""
     if out.get("edges") is None:
         return
-    per_cluster = not table["edges"].type.item.accepts(raw["edges"])
+    declared = table["edges"].type
+    assert isinstance(declared, PerCluster), "clusters.edges is declared per cluster"
+    per_cluster = not declared.item.accepts(raw["edges"])
     for a, edges in enumerate(out["edges"]):
         where = f"{key}.edges[{a}]" if per_cluster else f"{key}.edges"
         ctx.pairs(where, edges, out["sizes"][a] - 1, "follower", f" in cluster {a}")
@@ -131,6 +133,7 @@ def initial_values(ctx: Context, table: Table, key: str, raw: Mapping, out: dict
     if not is_seq(values) or len(values) != n_agents:
         n = f"{len(values)} entries" if is_seq(values) else kind_of(values)
         ctx.fail("initial.values", values, f"must have one entry per agent ({n_agents}), not {n}")
+    rows: tuple[tuple[float, ...], ...]
     if not is_seq(values[0]):
         rows = tuple((ctx.number(f"initial.values[{i}]", v),) for i, v in enumerate(values))
     else:

@@ -220,6 +220,7 @@ class Table(Type):
 
     @staticmethod
     def _only(key: str, k: Key, parsed: Mapping) -> str:
+        assert k.when is not None, "only a key with a `when` does not apply"
         sibling, values = k.when
         only = " or ".join(f"{sibling} = {toml_value(v)}" for v in values)
         return f"applies only to {only} ({_dotted(key, sibling)} is {toml_value(parsed[sibling])})"

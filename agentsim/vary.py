@@ -88,7 +88,8 @@ def _range(parts: list[str], source: str, key: str, spec: str) -> list[tuple[Any
         raise ScenarioError(
             source, key, spec, "a range is START:STOP or START:STOP:STEP of finite numbers"
         )
-    start, stop, step = (*numbers, 1) if len(numbers) == 2 else numbers
+    given = [n for n in numbers if n is not None]  # all of them: None was refused above
+    start, stop, step = (*given, 1) if len(given) == 2 else given
     integral = all(isinstance(n, int) for n in (start, stop, step))
     # Exact decimal arithmetic on the numbers as written: 0:1:0.1 gives 0.3, not
     # 0.30000000000000004, and no intermediate overflows.
