@@ -74,6 +74,7 @@ def check_outcome(expect: dict[str, Any], outcome: Outcome) -> list[Check]:
     for key, want in expect.items():
         if key in SWEEP_EXPECT:
             continue
+        got: Any  # what was measured: a bool, a verdict string or seconds
         if key == "consensus":
             got, ok = outcome.consensus, outcome.consensus == want
         elif key == "verdict":
@@ -106,6 +107,7 @@ def check_sweep(expect: dict[str, Any], result: SweepResult, measure: str) -> li
     fits = result.fits()
     fit = None if fits is None else fits[measure]
     for key, want in expect.items():
+        got: bool | float | None
         if key == "sweep_consensus":
             got = all(row.outcome.consensus for row in result.rows)
             checks.append(Check(key, want, got, got == want))
@@ -158,6 +160,7 @@ def check_scenario(
     answer = run_one(scenario.to_dict(), scenario.source, (), engine)
     if answer.error is not None:
         raise SweepError(answer.error)
+    assert answer.outcome is not None, "a run without an error has its outcome"
     notes = dict.fromkeys(answer.warnings)
     checks = check_outcome(expect, answer.outcome)
     if scenario.sweep is not None and any(k in SWEEP_EXPECT for k in expect):

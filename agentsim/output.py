@@ -99,7 +99,8 @@ def summary(result: Result, scenario: Scenario, version: str) -> dict:
 
 
 def _npz(arrays: dict[str, np.ndarray]) -> Writer:
-    return lambda f: np.savez(f, **arrays)
+    # mypy also matches **arrays against savez's keyword allow_pickle: bool; no key is that.
+    return lambda f: np.savez(f, **arrays)  # type: ignore[arg-type]
 
 
 def _json(data: dict) -> Writer:

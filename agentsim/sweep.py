@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import Executor, Future, as_completed
 from dataclasses import dataclass, field
 from typing import Any
@@ -122,14 +122,14 @@ class Plan:
     replicates: int
     engine: str
     runs: tuple[RunSpec, ...]
-    data: dict = field(repr=False)
+    data: Mapping = field(repr=False)
 
     @property
     def keys(self) -> tuple[str, ...]:
         return tuple(v.key for v in self.varies)
 
 
-def _base(scenario: Scenario) -> tuple[dict, tuple[str, ...]]:
+def _base(scenario: Scenario) -> tuple[Mapping, tuple[str, ...]]:
     """The data a scenario was parsed from and its overrides (its ``to_dict()`` if built)."""
     if scenario.raw is None:
         return scenario.to_dict(), ()
@@ -176,9 +176,10 @@ def plan(
         raise ScenarioError("--vary", "seed", MISSING, "vary the seed or give replicates, not both")
     data, own = _base(scenario)
     seeds = replicate_seeds(scenario.seed, n)
-    runs = []
+    runs: list[RunSpec] = []
     for values, sets in product(varies):
         for r, seed in enumerate(seeds):
+            fixed: tuple[str, ...]
             if "seed" in keys:  # the varied seed is the run's seed
                 seed, fixed = values[keys.index("seed")], ()
             else:
@@ -223,7 +224,7 @@ class RunAnswer:
     error: str | None = None
 
 
-def run_one(data: dict, source: str, overrides: Sequence[str], engine: str) -> RunAnswer:
+def run_one(data: Mapping, source: str, overrides: Sequence[str], engine: str) -> RunAnswer:
     """Parse, build and simulate one run; return its :func:`outcome`, or its error.
 
     Module-level, plain data in and a frozen dataclass of plain data out, so any
@@ -392,6 +393,7 @@ def execute(
                 parts = [f"{k}={v}" for k, v in zip(sweep.keys, run.values, strict=True)]
                 label = ", ".join([*parts, f"seed={run.seed}"])
                 raise SweepError(f"run {run.index} ({label}) failed: {answer.error}")
+            assert answer.outcome is not None, "a run without an error has its outcome"
             notes[run.index] = answer.warnings
             done[run.index] = make_row(run, sweep.keys, answer.outcome)
             if progress is not None:

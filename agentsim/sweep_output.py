@@ -178,11 +178,11 @@ def json_data(result: SweepResult, version: str) -> dict[str, Any]:
     }
 
 
-def _text(text: str) -> Callable[[IO[bytes]], None]:
+def _text(text: str) -> Callable[[IO[bytes]], object]:
     return lambda f: f.write(text.encode())
 
 
-def sweep_writers(result: SweepResult, version: str) -> dict[str, Callable[[IO[bytes]], None]]:
+def sweep_writers(result: SweepResult, version: str) -> dict[str, Callable[[IO[bytes]], object]]:
     """The writers of :data:`SWEEP_FILES`."""
     text = json.dumps(json_data(result, version), indent=2, allow_nan=False) + "\n"
     return {"sweep.csv": _text(csv_text(result)), "sweep.json": _text(text)}

@@ -37,8 +37,8 @@ from agentsim.errors import OutputError
 
 __all__ = ["Outputs", "Writer", "preflight", "write_files"]
 
-Writer = Callable[[IO[bytes]], None]
-"""Writes one file's bytes to the binary file object it is given."""
+Writer = Callable[[IO[bytes]], object]
+"""Writes one file's bytes to the binary file object it is given (what it returns is ignored)."""
 
 _SHOWN = 3  # foreign entries named in the error about an --out that holds them
 _STAGE_NAME = 64  # characters of the final name kept in a staged name (NAME_MAX is 255)
