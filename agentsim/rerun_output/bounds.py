@@ -100,7 +100,7 @@ def _cell(text: str) -> str:
 
 def _document(th: theory.Theory, curves: dict, plotted: list[Bound], r: int) -> str:
     """The ``theory`` text document: the numbers, then every bound and where it is."""
-    where = {}
+    where: dict[str, str] = {}
     for b in plotted:
         if not isinstance(b.curve, str):
             alone = f"plotted at `measures/{b.path}` (and its log10)"

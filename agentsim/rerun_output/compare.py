@@ -39,15 +39,19 @@ def comparison_blueprint(
     plots = []
     for m in MEASURES:
         paths = [f"{root}/measures_log10/{m}" for root in roots]
-        overrides = {
-            path: rr.SeriesLines.from_fields(
-                names=label, colors=rgba(PALETTE[i % len(PALETTE)]), widths=2.0
-            ).visualizer()
-            for i, (path, label) in enumerate(zip(paths, labels, strict=True))
-        }
         plots.append(
             rrb.TimeSeriesView(
-                origin="/variants", contents=paths, name=f"{m} (log10)", overrides=overrides
+                origin="/variants",
+                contents=paths,
+                name=f"{m} (log10)",
+                # Built in the call, so that mypy infers it as the Mapping the argument
+                # is (whose key type, a union with rerun's EntityPath, a dict[str, ...] is not).
+                overrides={
+                    path: rr.SeriesLines.from_fields(
+                        names=label, colors=rgba(PALETTE[i % len(PALETTE)]), widths=2.0
+                    ).visualizer()
+                    for i, (path, label) in enumerate(zip(paths, labels, strict=True))
+                },
             )
         )
     compare = rrb.Vertical(*plots, name="compare")

@@ -122,7 +122,7 @@ def log_leader_graphs(recording: rr.RecordingStream, root: str, model: Model, ks
         lengths.append(len(pairs))
     if not edges:
         return
-    pairs = np.array(edges, dtype=str)
-    both = np.stack([pairs, pairs[:, ::-1]], axis=1).reshape(-1, 2)  # a -> b, b -> a
+    ends = np.array(edges, dtype=str)
+    both = np.stack([ends, ends[:, ::-1]], axis=1).reshape(-1, 2)  # a -> b, b -> a
     column = rr.GraphEdges.columns(edges=both).partition(2 * np.array(lengths))
     columns(recording, f"{root}/network/leaders", time_index(switch, model.dt), column)

@@ -183,7 +183,7 @@ def open_recording(
         _set_sinks(recording, sinks)
     except BaseException:
         _PENDING.pop(recording, None)
-        if own:
+        if own and outputs is not None:  # own: outputs is the preflight of rrd
             outputs.abort()
         raise
     return recording

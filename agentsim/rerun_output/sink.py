@@ -95,6 +95,13 @@ class RerunSink(Sink):
         self.flush_seconds = flush_seconds
         self.model: Model | None = None
 
+    @property
+    def _started(self) -> Model:
+        """The run's model: set by :meth:`start`, which every other method comes after."""
+        if self.model is None:
+            raise RuntimeError("RerunSink: call start() first")
+        return self.model
+
     # -- the Sink interface -------------------------------------------------
 
     def start(self, model: Model) -> None:
@@ -167,7 +174,7 @@ class RerunSink(Sink):
         if (
             self._n == len(self._x)
             or now - self._last >= self.flush_seconds
-            or k == self.model.iterations
+            or k == self._started.iterations
         ):
             self._flush()
             self._last = now
@@ -187,7 +194,7 @@ class RerunSink(Sink):
         else:
             self._send_states(np.asarray(result.recorded), result.x)
             m = np.stack([result.measures.values[name] for name in MEASURES], axis=1)
-            ks = np.arange(self.model.iterations + 1)
+            ks = np.arange(self._started.iterations + 1)
             self._send_measures(ks, m, result.measures.cluster_intra)
         log_events(self.recording, self.root, result)
 
@@ -217,12 +224,12 @@ class RerunSink(Sink):
 
     def _state_path(self, group: str, c: int) -> str:
         base = f"{self.root}/states/{group}"
-        return base if self.model.dim == 1 else f"{base}/dim_{c}"
+        return base if self._started.dim == 1 else f"{base}/dim_{c}"
 
     def _series_lines(self, ids: np.ndarray, group: str, c: int) -> rr.SeriesLines:
-        net = self.model.network
+        net = self._started.network
         cluster = net.cluster
-        suffix = "" if self.model.dim == 1 else f" [{c}]"
+        suffix = "" if self._started.dim == 1 else f" [{c}]"
         leaders = set(net.leaders.tolist())
         if group == "leaders":
             names = [f"agent {i} (cluster {cluster[i]}){suffix}" for i in ids]
@@ -236,7 +243,7 @@ class RerunSink(Sink):
         return rr.SeriesLines(names=names, colors=colours, widths=widths)
 
     def _index(self, ks: np.ndarray) -> list:
-        return time_index(ks, self.model.dt)
+        return time_index(ks, self._started.dt)
 
     def _flush(self) -> None:
         """Send the buffered iterations: their measures, and the states of the recorded ones."""
@@ -259,7 +266,7 @@ class RerunSink(Sink):
         A live sink sees every ``x(k)`` but not the engine's
         ``Measures.cluster_intra``, so it computes the same series here.
         """
-        net = self.model.network
+        net = self._started.network
         d = np.sqrt(((x - x[:, net.leaders[net.cluster]]) ** 2).sum(axis=2))
         return np.maximum.reduceat(d, net.leaders, axis=1)
 
@@ -268,7 +275,7 @@ class RerunSink(Sink):
         index = self._index(ks)
         for group, ids in self._groups:
             cols = ids if group == "leaders" else slice(int(ids[0]), int(ids[-1]) + 1)
-            for c in range(self.model.dim):
+            for c in range(self._started.dim):
                 scalars = np.ascontiguousarray(x[:, cols, c])
                 columns(
                     self.recording,
@@ -276,7 +283,7 @@ class RerunSink(Sink):
                     index,
                     rr.Scalars.columns(scalars=scalars),
                 )
-        log_node_colours(self.recording, self.root, self.model, index, x, self._range)
+        log_node_colours(self.recording, self.root, self._started, index, x, self._range)
 
     def _send_measures(self, ks: np.ndarray, m: np.ndarray, per_cluster: np.ndarray) -> None:
         """Send the measures ``m[n]`` (MEASURES order) and per-cluster intra of iterations ``ks``.
@@ -286,10 +293,10 @@ class RerunSink(Sink):
         """
         index = self._index(ks)
         series = {name: m[:, j] for j, name in enumerate(MEASURES)}
-        series["tolerance"] = np.full(ks.size, self.model.tolerance)
+        series["tolerance"] = np.full(ks.size, self._started.tolerance)
         series["clusters"] = per_cluster
         for name, v in series.items():
             for base, w in (("measures", v), ("measures_log10", log10(v))):
                 where = f"{self.root}/{base}/{name}"
                 columns(self.recording, where, index, rr.Scalars.columns(scalars=w))
-        log_leader_graphs(self.recording, self.root, self.model, ks)
+        log_leader_graphs(self.recording, self.root, self._started, ks)
