@@ -216,6 +216,7 @@ TAU = "leaders.latency"
 
 
 def _1c_vary(s: Scenario) -> list[str]:
+    assert s.sweep is not None, "the 1c scenario is a sweep"
     return list(s.sweep.vary)
 
 
@@ -262,8 +263,9 @@ def _rises(g: list[Row]) -> bool:
 
 def _increasing(g: list[Row]) -> bool:
     times = [r.iterations("intra") for r in sorted(g, key=lambda r: r.values[TAU])]
-    steps = list(itertools.pairwise(times))
-    return None not in times and all(a <= b for a, b in steps) and times[-1] > times[0]
+    reached = [t for t in times if t is not None]
+    steps = list(itertools.pairwise(reached))
+    return len(reached) == len(times) and all(a <= b for a, b in steps) and reached[-1] > reached[0]
 
 
 _PATH_LEADERS = ("leaders.graph=path", "leaders.weights=metropolis")
@@ -280,7 +282,7 @@ CLAIM_1C = Claim(
         "aside": Sweep("paper_tau_sweep.toml", _1c_vary, 1, _PATH_LEADERS),
     },
     setting_note=lambda m: (
-        f"; the sweep `{m.scenario.sweep.vary[0]}`. The time is the "
+        f"; the sweep `{_1c_vary(m.scenario)[0]}`. The time is the "
         "`intra` measure's (the paper's criterion), in iterations."
     ),
     tables=[
@@ -342,7 +344,15 @@ def _at(g: list[Row], tau_a: float) -> Row:
 def _grows(measure: str) -> Callable[[list[Row]], bool]:
     def holds(g: list[Row]) -> bool:
         times = [seconds(r, measure) for r in sorted(g, key=lambda r: r.values[TAU_A])]
-        return None not in times and all(a < b for a, b in itertools.pairwise(times))
+        reached = [t for t in times if t is not None]
+        return len(reached) == len(times) and all(a < b for a, b in itertools.pairwise(reached))
+
+    return holds
+
+
+def _much_sooner_at(tau_a: float) -> Callable[[list[Row]], bool]:
+    def holds(g: list[Row]) -> bool:
+        return sooner(_at(g, tau_a), MUCH_SOONER)
 
     return holds
 
@@ -379,7 +389,7 @@ CLAIM_2 = Claim(
         *(
             Check(
                 f"tau_a = {a}: clusters much sooner, intra / leaders <= {MUCH_SOONER:g}",
-                lambda g, a=a: sooner(_at(g, a), MUCH_SOONER),
+                _much_sooner_at(a),
             )
             for a in (0, 2)
         ),

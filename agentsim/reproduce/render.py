@@ -10,7 +10,7 @@ so that every section writes numbers the same way.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from agentsim.reproduce.claims import (
@@ -67,8 +67,9 @@ def spread(values: Sequence[float | None], spec: str = "g") -> str:
     ('54 (54-67)', '1', '3 (reached in 2/3 seeds)')
     """
     first = fmt(values[0], spec)
-    if all(v is not None for v in values):
-        lo, hi = fmt(min(values), spec), fmt(max(values), spec)
+    known = [v for v in values if v is not None]
+    if len(known) == len(values):
+        lo, hi = fmt(min(known), spec), fmt(max(known), spec)
         return first if lo == hi else f"{first} ({lo}-{hi})"
     reached = sum(v is not None for v in values)
     return f"{first} (reached in {reached}/{len(values)} seeds)"
@@ -89,7 +90,7 @@ def setting(s: Scenario) -> str:
     )
 
 
-def checks_table(checks: Sequence[Check], rows: dict[str, list]) -> tuple[list[str], dict]:
+def checks_table(checks: Sequence[Check], rows: Mapping[str, list]) -> tuple[list[str], dict]:
     """The table of ``checks`` (one column per reading), the outcome line, and the outcomes."""
     results = {reading: evaluate(checks, rs) for reading, rs in rows.items()}
     lines = markdown(
