@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from fractions import Fraction
+from typing import TypeVar
 
 __all__ = ["Delays", "delay_iterations", "iterations_text"]
 
@@ -37,9 +38,16 @@ def delay_iterations(latency: float, dt: float) -> int:
     if not (dt > 0 and math.isfinite(dt)):
         raise ValueError(f"dt must be finite and > 0 seconds, got {dt!r}")
     ratio = latency / dt
-    exact = EXACT
     if math.isinf(ratio):
-        ratio, exact = Fraction(latency) / Fraction(dt), Fraction(EXACT)
+        return _ceil_unless_whole(Fraction(latency) / Fraction(dt), Fraction(EXACT))
+    return _ceil_unless_whole(ratio, EXACT)
+
+
+# Floats, or exact fractions where the float ratio overflows; one of them throughout.
+_Ratio = TypeVar("_Ratio", float, Fraction)
+
+
+def _ceil_unless_whole(ratio: _Ratio, exact: _Ratio) -> int:
     whole = round(ratio)
     if abs(ratio - whole) <= exact * max(1, whole):
         return int(whole)

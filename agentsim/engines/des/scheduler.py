@@ -38,7 +38,9 @@ class Delivery(simpy.events.Event):
     uses one per arrival iteration to deliver all its messages due then.
     """
 
-    def __init__(self, env: simpy.Environment, delay: int, callback: Callable):
+    # ``delay`` is a whole number of iterations, but the clock it is computed from,
+    # simpy's ``now``, is typed as a float.
+    def __init__(self, env: simpy.Environment, delay: float, callback: Callable):
         self.env = env
         self.callbacks = [callback]
         self._value = None
