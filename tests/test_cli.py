@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import json
 import subprocess
 import sys
@@ -10,14 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import Terminal
 
 from agentsim.cli import main
 from agentsim.cli.progress import Progress
-from agentsim.config.build import build_model
-from agentsim.config.scenario import load_scenario
-from agentsim.engines import simulate
 from agentsim.io import output
-from agentsim.sinks import Sinks
 
 ROOT = Path(__file__).resolve().parent.parent
 SMALL = ROOT / "scenarios" / "paper_small.toml"
@@ -177,22 +173,6 @@ def test_record_every_thins_the_written_trajectory(tiny, tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scenario"]["time"]["record_every"] == 10
     assert summary["measures"]["global"]["final"] == pytest.approx(float(np.ptp(traj["x"][-1])))
-
-
-class Terminal(io.StringIO):
-    def isatty(self) -> bool:
-        return True
-
-
-def test_progress_draws_the_iterations_on_a_terminal_and_clears_them(tiny):
-    model = build_model(load_scenario(tiny))
-    tty, quiet = Terminal(), io.StringIO()
-    simulate(model, "des", Sinks([Progress(tty, every=0), Progress(quiet, every=0)]))
-    assert quiet.getvalue() == ""
-    drawn = tty.getvalue().split("\r")
-    assert any(part.startswith("iterations:  50%") and " 15/30 " in part for part in drawn)
-    assert any(" 30/30 " in part for part in drawn)
-    assert drawn[-1] == "" and drawn[-2].strip() == ""  # the last thing drawn clears the line
 
 
 def test_progress_of_a_failed_run_is_cleared(tiny, monkeypatch, capsys):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import io
 import json
 from pathlib import Path
 
@@ -10,7 +9,6 @@ import pytest
 from conftest import one_line_error
 
 from agentsim.cli import main
-from agentsim.cli.batch import ProgressBar
 
 TINY = """
 name = "tiny"
@@ -179,36 +177,6 @@ def test_help(command, capsys):
         main([command, "--help"])
     assert info.value.code == 0
     assert len(capsys.readouterr().out) > 200
-
-
-class Terminal(io.StringIO):
-    def isatty(self) -> bool:
-        return True
-
-
-def test_progress_bar_only_on_a_terminal():
-    quiet = io.StringIO()
-    bar = ProgressBar(quiet, every=0)
-    bar(1, 4)
-    bar(4, 4)
-    assert quiet.getvalue() == ""
-    tty = Terminal()
-    bar = ProgressBar(tty, every=0)
-    bar(1, 4)
-    assert "runs:  25%" in tty.getvalue() and " 1/4 " in tty.getvalue()
-    bar(4, 4)
-    assert " 4/4 " in tty.getvalue()
-    drawn = tty.getvalue().split("\r")
-    assert drawn[-1] == "" and drawn[-2].strip() == ""  # the last thing drawn clears the line
-    assert bar.bar is None
-
-
-def test_progress_bar_is_cleared_when_the_runs_fail():
-    tty = Terminal()
-    with pytest.raises(RuntimeError), ProgressBar(tty, every=0) as bar:
-        bar(1, 4)
-        raise RuntimeError("a run failed")
-    assert bar.bar is None and tty.getvalue().split("\r")[-2].strip() == ""
 
 
 def test_sweep_draws_no_bar_on_a_captured_stderr(tiny, capsys):

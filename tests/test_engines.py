@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import horizon_model, small
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -78,24 +79,6 @@ def flat_reference(model) -> np.ndarray:
                 step = step + u * (at(k - d, j) - x[k, i])
             x[k + 1, i] = x[k, i] + alpha * step
     return x
-
-
-def small(**over) -> dict:
-    data = {
-        "name": "t",
-        "seed": 3,
-        "time": {"iterations": 40},
-        "clusters": {"count": 3, "size": 5},
-        "leaders": {"graph": "path", "latency": 3.0},
-    }
-    for section, values in over.items():
-        if isinstance(values, dict):
-            data.setdefault(section, {}).update(values)
-        else:
-            data[section] = values
-    if "sizes" in data["clusters"]:
-        del data["clusters"]["size"]
-    return data
 
 
 def max_diff(model) -> tuple[float, float]:
@@ -191,50 +174,6 @@ def test_engines_agree_on_generated_scenarios(
     assert (x >= lo - 1e-12).all() and (x <= hi + 1e-12).all()
 
 
-def test_uniform_delay_uses_exactly_the_value_d_iterations_old():
-    """A leader of a 2-cluster network with beta = 1, fresh term, sees x_b(k - d) exactly."""
-    data = small(
-        clusters={"count": 2, "size": 1},
-        leaders={"graph": "path", "latency": 4.0},
-        algorithm={"beta": 1.0, "self_term": "fresh"},
-        initial={"values": [0.0, 1.0]},
-        time={"iterations": 12},
-    )
-    model = build_model(parse_scenario(data))
-    x = simulate(model, "des").x[:, :, 0]
-    # v = [[1/2, 1/2], [1/2, 1/2]]: x_a(k+1) = x_a(k)/2 + x_b(k-4)/2, x_b(t <= 0) = initial.
-    expect = np.zeros((13, 2))
-    expect[0] = [0.0, 1.0]
-    for k in range(12):
-        old = expect[max(k - 4, 0)]
-        expect[k + 1] = 0.5 * expect[k] + 0.5 * old[::-1]
-    np.testing.assert_allclose(x, expect, rtol=0, atol=1e-15)
-
-
-def test_message_counts_follow_the_wiring():
-    data = small(
-        clusters={"count": 2, "size": 4, "graph": "path", "latency": 2.0},
-        leaders={"graph": "path", "latency": 5.0},
-        time={"iterations": 10},
-    )
-    result = simulate(build_model(parse_scenario(data)), "des")
-    # Per iteration: followers of a 3-path send 1 + 2 + 1 = 4, leader to 3 followers,
-    # so 7 per cluster, plus 1 per leader to the other leader.
-    assert result.messages["sent"] == 10 * (2 * 7 + 2)
-    # Sent at k, usable at k + d, delivered only when k + d <= 9 (the last update).
-    assert result.messages["delivered"] == 8 * 2 * 7 + 5 * 2
-    assert result.messages["in_flight"] == result.messages["sent"] - result.messages["delivered"]
-
-
-def test_same_seed_same_bytes_and_other_seed_differs():
-    data = small(clusters={"graph": "geometric", "radius": 0.9})
-    a = simulate(build_model(parse_scenario(data)), "des").x
-    b = simulate(build_model(parse_scenario(data)), "des").x
-    assert a.tobytes() == b.tobytes()
-    c = simulate(build_model(parse_scenario({**data, "seed": 4})), "des").x
-    assert a.tobytes() != c.tobytes()
-
-
 class Collect(Sink):
     def __init__(self):
         self.calls = []
@@ -261,11 +200,6 @@ def test_sink_sees_every_iteration_as_it_completes(engine):
         assert m["global"] == result.measures.values["global"][k]
 
 
-def test_unknown_engine_is_rejected():
-    with pytest.raises(ValueError, match=r"unknown engine .fast."):
-        simulate(build_model(parse_scenario(small())), "fast")
-
-
 @pytest.mark.parametrize("engine", ["des", "matrix"])
 def test_record_every_thins_the_trajectory_but_not_the_measures(engine):
     full = build_model(parse_scenario(small()))
@@ -280,17 +214,6 @@ def test_record_every_thins_the_trajectory_but_not_the_measures(engine):
 
 
 # Delays beyond the horizon (issue 9): buffers sized by what the run can use
-
-
-def horizon_model(iterations: int, leader: float, cluster: float, self_term: str):
-    data = small(
-        time={"iterations": iterations},
-        clusters={"count": 3, "size": 4, "graph": "path", "latency": cluster},
-        leaders={"graph": "path", "latency": leader},
-        algorithm={"self_term": self_term},
-    )
-    with pytest.warns(HorizonWarning):
-        return build_model(parse_scenario(data))
 
 
 @pytest.mark.parametrize("self_term", ["delayed", "fresh"])
@@ -335,16 +258,6 @@ def test_a_billion_iterations_of_delay_allocates_a_ring_of_the_horizon(engine):
         tracemalloc.stop()
     assert result.x.shape == (51, model.network.n_agents, 1)
     assert peak < 20e6
-
-
-def test_messages_past_the_horizon_count_as_in_flight_and_are_never_scheduled():
-    model = horizon_model(10, 1e9, 0, "delayed")
-    result = simulate(model, "des")
-    # 3 clusters of a leader and 3 followers on a path: 4 + 3 messages each per iteration;
-    # leaders on a path: 4 directed links.  None of the leaders' messages arrives.
-    assert result.messages["sent"] == 10 * (3 * 7 + 4)
-    assert result.messages["delivered"] == 10 * 3 * 7
-    assert result.messages["in_flight"] == 10 * 4
 
 
 # The flat baseline (MODEL.md, "A baseline algorithm: flat delayed consensus")
@@ -397,20 +310,6 @@ def test_flat_engines_agree_on_generated_scenarios(sizes, tau, tau_a, alpha, lea
     assert np.abs(x - flat_reference(model)).max() <= AGREE
     lo, hi = model.initial.min(axis=0), model.initial.max(axis=0)
     assert (x >= lo - 1e-12).all() and (x <= hi + 1e-12).all()
-
-
-def test_flat_leaders_hear_their_followers_and_messages_follow_the_whole_graph():
-    data = small(
-        algorithm={"name": "flat"},
-        clusters={"count": 2, "size": 4, "graph": "path", "latency": 2.0},
-        leaders={"graph": "path", "latency": 5.0},
-        time={"iterations": 10},
-    )
-    result = simulate(build_model(parse_scenario(data)), "des")
-    # Per cluster and iteration: the 3-path's 4 directed links, leader to 3 followers and
-    # 3 followers to the leader; 2 leader links.  Delivered when k + d <= 9.
-    assert result.messages["sent"] == 10 * (2 * 10 + 2)
-    assert result.messages["delivered"] == 8 * 2 * 10 + 5 * 2
 
 
 def test_flat_differs_from_two_time_scale_on_the_same_network():

@@ -4,13 +4,22 @@ from __future__ import annotations
 
 import datetime
 import math
+import pickle
 import tomllib
 
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from agentsim.errors import MISSING, NetworkError, ScenarioError, did_you_mean, toml_value
+from agentsim.errors import (
+    MISSING,
+    AssumptionError,
+    NetworkError,
+    ScenarioError,
+    UnknownChoiceError,
+    did_you_mean,
+    toml_value,
+)
 
 
 @pytest.mark.parametrize(
@@ -94,3 +103,25 @@ def test_network_error_located_without_advice_or_section():
     plain = NetworkError("period broken")
     plain.section = "leaders"
     assert str(plain.located("f.toml")) == "f.toml: leaders: period broken"
+
+
+def test_an_unknown_choice_without_a_near_name_lists_the_valid_ones():
+    err = UnknownChoiceError("algorithm", "gossip", ["two_time_scale", "flat"])
+    assert str(err) == 'unknown algorithm "gossip"; valid: "two_time_scale", "flat"'
+
+
+def test_an_assumption_error_needs_a_violation():
+    with pytest.raises(TypeError, match="non-empty sequence"):
+        AssumptionError([])
+    with pytest.raises(TypeError, match="non-empty sequence"):
+        AssumptionError("Assumption 1: one string, not a list")
+
+
+def test_the_new_errors_survive_pickling_with_their_attributes():
+    """Runs in other processes (``--jobs``, Dask) send their errors back pickled."""
+    err = pickle.loads(pickle.dumps(AssumptionError(["Assumption 3: a", "Assumption 1: b"], "x")))
+    assert (err.violations, err.source) == (("Assumption 3: a", "Assumption 1: b"), "x")
+    assert str(err).startswith("x: Assumption 3: a (and 1 more); ")
+    err = pickle.loads(pickle.dumps(UnknownChoiceError("engine", "gpu", ["des", "matrix"])))
+    assert (err.kind, err.value, err.allowed) == ("engine", "gpu", ("des", "matrix"))
+    assert str(err) == 'unknown engine "gpu"; valid: "des", "matrix"'

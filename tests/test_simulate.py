@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import gc
-import pickle
 
 import pytest
 
@@ -84,11 +83,6 @@ def test_an_unknown_engine_is_one_line_naming_the_valid_ones(model):
     )
 
 
-def test_an_unknown_choice_without_a_near_name_lists_the_valid_ones():
-    err = UnknownChoiceError("algorithm", "gossip", ["two_time_scale", "flat"])
-    assert str(err) == 'unknown algorithm "gossip"; valid: "two_time_scale", "flat"'
-
-
 def test_an_assumption_error_keeps_every_violation():
     paths = {**TINY, "clusters": {"count": 3, "size": 5, "graph": "path", "weights": "paper"}}
     scenario = agentsim.parse_scenario({**paths, "name": "paths"}, source="paths.toml")
@@ -106,18 +100,6 @@ def test_an_assumption_error_keeps_every_violation():
     assert message.endswith("set allow_assumption_violations = true to simulate anyway")
 
 
-def test_an_assumption_error_needs_a_violation():
-    with pytest.raises(TypeError, match="non-empty sequence"):
-        AssumptionError([])
-    with pytest.raises(TypeError, match="non-empty sequence"):
-        AssumptionError("Assumption 1: one string, not a list")
-
-
-def test_the_new_errors_survive_pickling_with_their_attributes():
-    """Runs in other processes (``--jobs``, Dask) send their errors back pickled."""
-    err = pickle.loads(pickle.dumps(AssumptionError(["Assumption 3: a", "Assumption 1: b"], "x")))
-    assert (err.violations, err.source) == (("Assumption 3: a", "Assumption 1: b"), "x")
-    assert str(err).startswith("x: Assumption 3: a (and 1 more); ")
-    err = pickle.loads(pickle.dumps(UnknownChoiceError("engine", "gpu", ["des", "matrix"])))
-    assert (err.kind, err.value, err.allowed) == ("engine", "gpu", ("des", "matrix"))
-    assert str(err) == 'unknown engine "gpu"; valid: "des", "matrix"'
+def test_unknown_engine_is_rejected(model):
+    with pytest.raises(ValueError, match=r"unknown engine .fast."):
+        agentsim.simulate(model, "fast")

@@ -1,0 +1,36 @@
+"""Tests of agentsim.algorithms.two_time_scale: Algorithm 1's links and channels."""
+
+from __future__ import annotations
+
+from conftest import model_of, terms
+
+
+def test_two_time_scale_links_are_the_papers():
+    model = model_of({"gamma": 0.3, "beta": 0.2})
+    update = terms(model)
+    # clusters 0 and 2 share tau_a = 1 s: one channel; cluster 1 (no followers) its own.
+    assert update.channels() == {
+        "clusters at 1 s": (1.0, 1),
+        "clusters at 0 s": (0.0, 0),
+        "leaders": (0.0, 0),
+    }
+    # cluster 0: leader 0, followers 1-2-3 on a path; cluster 2: leader 5, followers 6-7.
+    assert update.receivers("clusters at 1 s") == {
+        0: [1, 2, 3],
+        1: [2],
+        2: [1, 3],
+        3: [2],
+        5: [6, 7],
+        6: [7],
+        7: [6],
+    }
+    assert update.receivers("clusters at 0 s") == {}
+    # Leaders never hear followers; they hear every leader they are ever linked to.
+    assert update.receivers("leaders") == {0: [4, 5], 4: [0, 5], 5: [0, 4]}
+    assert update.senders()[0] == [4, 5] and update.senders()[2] == [0, 1, 3]
+
+
+def test_a_zero_weight_is_still_a_link_that_carries_messages():
+    """gamma = 1 zeroes (1 - gamma) w_ij, but MODEL.md still has followers send to neighbours."""
+    update = terms(model_of({"gamma": 1.0}))
+    assert update.receivers("clusters at 1 s")[1] == [2]
