@@ -92,14 +92,14 @@ def cluster_edges(ctx: Context, table: Table, key: str, raw: Mapping, out: dict)
     per_cluster = not declared.item.accepts(raw["edges"])
     for a, edges in enumerate(out["edges"]):
         where = f"{key}.edges[{a}]" if per_cluster else f"{key}.edges"
-        ctx.pairs(where, edges, out["sizes"][a] - 1, "follower", f" in cluster {a}")
+        ctx.indices_below(where, edges, out["sizes"][a] - 1, "follower", f" in cluster {a}")
 
 
 def leader_edges(ctx: Context, table: Table, key: str, raw: Mapping, out: dict) -> None:
     """Cluster indices of ``leaders.edges`` in ``0..clusters.count - 1``."""
     edges = out["leaders"].get("edges")
     if edges is not None:
-        ctx.pairs("leaders.edges", edges, out["clusters"]["count"], "cluster")
+        ctx.indices_below("leaders.edges", edges, out["clusters"]["count"], "cluster")
 
 
 def initial_range(ctx: Context, table: Table, key: str, raw: Mapping, out: dict) -> None:

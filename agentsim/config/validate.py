@@ -94,18 +94,11 @@ class Context:
             self.fail(key, value, f"must be one of {alternatives(choices)}{hint}")
         return value
 
-    def pairs(self, key: str, value: Any, n: int, what: str, where: str = "") -> Edges:
-        """A list of ``[i, j]`` index pairs, ``0 <= i != j < n``."""
-        if not is_seq(value):
-            self.fail(key, value, f"must be a list of [i, j] pairs of {what} indices")
-        for k, pair in enumerate(value):
-            if not (is_seq(pair) and len(pair) == 2 and all(map(is_int, pair))):
-                self.fail(f"{key}[{k}]", pair, "must be a pair [i, j] of integers")
-            if pair[0] == pair[1]:
-                self.fail(f"{key}[{k}]", pair, "is a self-loop; i and j must differ")
+    def indices_below(self, key: str, pairs: Edges, n: int, what: str, where: str = "") -> None:
+        """Check that every index of ``pairs`` (already read as pairs) lies in ``0..n - 1``."""
+        for k, pair in enumerate(pairs):
             if not all(0 <= i < n for i in pair):
                 valid = f"in 0..{n - 1}" if n else "impossible: there are none"
                 self.fail(
                     f"{key}[{k}]", pair, f"{what} indices must be {valid} ({n} {what}s{where})"
                 )
-        return tuple((int(i), int(j)) for i, j in value)
