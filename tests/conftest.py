@@ -2,16 +2,21 @@
 
 from __future__ import annotations
 
+import copy
 import io
+import warnings
 from pathlib import Path
 
+import numpy as np
 import pytest
+from hypothesis import strategies as st
 
-from agentsim import build_model, parse_scenario
+from agentsim import build_model, parse_scenario, simulate
 from agentsim.algorithms import LinearUpdate
+from agentsim.analysis import theory as T
 from agentsim.config.validate import Context
 from agentsim.engines.base import usable_delays
-from agentsim.errors import HorizonWarning, ScenarioError
+from agentsim.errors import AssumptionWarning, HorizonWarning, ScenarioError
 
 
 def one_line_error(capsys, *fragments: str) -> str:
@@ -110,3 +115,124 @@ class Terminal(io.StringIO):
 
     def isatty(self) -> bool:
         return True
+
+
+# --- scenario data and its errors (test_scenario, test_validate, test_scenario_rules, ...) ---
+
+SRC = "case.toml"
+BASE = {"name": "t", "clusters": {"count": 3, "size": 4}}
+DELETE = object()
+NAN, INF = float("nan"), float("inf")
+GEO = {"clusters.graph": "geometric"}
+ER = {"clusters.graph": "erdos_renyi", "clusters.p": 0.5}
+EDGES = {"clusters.graph": "edges"}
+SWEEP = {"sweep": {"vary": ["leaders.latency=0:20:2"]}}
+
+
+def with_(updates: dict, base: dict | None = None) -> dict:
+    """A copy of ``base`` (default BASE) with ``{"section.key": value}`` set or deleted."""
+    data = copy.deepcopy(BASE if base is None else base)
+    for key, value in updates.items():
+        section, _, sub = key.partition(".")
+        target, name = (data.setdefault(section, {}), sub) if sub else (data, section)
+        if value is DELETE:
+            del target[name]
+        else:
+            target[name] = value
+    return data
+
+
+def fails(data: dict, *fragments: str, source: str = SRC, overrides=()) -> ScenarioError:
+    """Assert parsing raises a ScenarioError whose message holds every fragment."""
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(data, source=source, overrides=overrides)
+    message = str(info.value)
+    for fragment in fragments:
+        assert fragment in message, f"{fragment!r} not in {message!r}"
+    return info.value
+
+
+# --- theory and bounds (test_theory, test_bounds) ------------------------------------------
+
+ATOL = 1e-9  # slack of the bound comparisons
+
+
+def theory_model(data: dict, overrides=()):
+    """A model of ``data`` over a small base (seed 1, 40 iterations), assumption warnings off."""
+    base = {"name": "t", "seed": 1, "time": {"iterations": 40}}
+    for key, value in data.items():
+        base[key] = {**base.get(key, {}), **value} if isinstance(value, dict) else value
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", AssumptionWarning)
+        return build_model(parse_scenario(base, overrides=overrides))
+
+
+def explicit(values, **over) -> dict:
+    """Two clusters of 3 (followers on a path), complete leader graph, given 1-d values."""
+    data = {
+        "clusters": {"count": 2, "size": 3, "graph": "path", "latency": 0.0},
+        "leaders": {"graph": "complete", "latency": 2.0},
+        "algorithm": {"gamma": 0.5, "beta": 0.2},
+        "initial": {"values": [[v] for v in values]},
+    }
+    for key, value in over.items():
+        data[key] = {**data[key], **value}
+    return data
+
+
+def tight_followers() -> tuple:
+    """Followers on a Metropolis path of 3, started on W's eigenvector (1, 0, -1) (value 2/3)."""
+    m = theory_model(
+        {
+            "clusters": {"count": 1, "size": 4, "graph": "path", "latency": 0.0},
+            "initial": {"values": [[0.0], [1.0], [0.0], [-1.0]]},
+            "algorithm": {"gamma": 0.5},
+        }
+    )
+    x = simulate(m, "matrix").x
+    followers = m.network.followers(0)
+    y = np.array([T.spread(x[k, followers]) for k in range(x.shape[0])])
+    return m, y
+
+
+def bipartite_followers() -> tuple:
+    """Followers on K_{3,3} (Metropolis: W = (I + A)/4, eigenvalues 1, 1/4, -1/2), started on
+    the eigenvector of -1/2: the second largest *eigenvalue* 1/4 is not the rate, |-1/2| is."""
+    edges = [[i, j] for i in range(3) for j in range(3, 6)]
+    m = theory_model(
+        {
+            "clusters": {"count": 1, "size": 7, "graph": "edges", "edges": edges, "latency": 0.0},
+            "initial": {"values": [[0.0]] + [[1.0]] * 3 + [[-1.0]] * 3},
+            "algorithm": {"gamma": 0.5},
+        }
+    )
+    x = simulate(m, "matrix").x
+    y = np.array([T.spread(x[k, m.network.followers(0)]) for k in range(x.shape[0])])
+    return m, y
+
+
+LEADER_KINDS = ["path", "ring", "complete", "star", "switching", "random"]
+
+
+@st.composite
+def valid_scenarios(draw) -> dict:
+    """Small scenarios that satisfy Assumptions 1-3, with tau_a = 0 and any tau."""
+    count = draw(st.integers(1, 4))
+    sizes = draw(st.lists(st.integers(1, 5), min_size=count, max_size=count))
+    graph = draw(st.sampled_from(["ring", "path", "complete", "erdos_renyi"]))
+    weights = "paper" if graph == "complete" and draw(st.booleans()) else "metropolis"
+    kind = draw(st.sampled_from(LEADER_KINDS))
+    leaders = {"graph": kind, "weights": "metropolis", "latency": draw(st.integers(0, 8))}
+    if kind == "switching":
+        names = st.sampled_from(["path", "ring", "complete", "star"])
+        leaders["graphs"] = draw(st.lists(names, min_size=1, max_size=3))
+    if kind in ("switching", "random"):
+        leaders["period"] = draw(st.integers(1, 5))
+    return {
+        "seed": draw(st.integers(0, 2**16)),
+        "clusters": {"sizes": sizes, "graph": graph, "weights": weights, "latency": 0.0},
+        "leaders": leaders,
+        "algorithm": {"gamma": draw(st.floats(0.05, 1.0)), "self_term": "delayed"},
+        "initial": {"dim": draw(st.integers(1, 2))},
+        "time": {"iterations": 60},
+    }

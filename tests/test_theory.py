@@ -1,4 +1,5 @@
-"""Section III's quantities by hand, and the simulation inside the bounds the paper proves.
+"""Tests of agentsim.analysis.theory: Section III's quantities by hand, Lemma 1's reading,
+the hull property, and check / run / summary.json (the bound curves: test_bounds.py).
 
 Norms (agentsim/analysis/theory.py, "The norm"): the bounds are read with the spectral
 norm of the ``(n, dim)`` matrices.  The property tests compare like with like
@@ -16,50 +17,26 @@ from __future__ import annotations
 
 import json
 import math
-import warnings
 from dataclasses import replace
 from pathlib import Path
 
 import networkx as nx
 import numpy as np
 import pytest
+from conftest import ATOL, bipartite_followers, explicit, tight_followers, valid_scenarios
+from conftest import theory_model as model_of
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from agentsim import build_model, load_scenario, parse_scenario, simulate
-from agentsim.analysis import bounds as B
+from agentsim import build_model, load_scenario, simulate
 from agentsim.analysis import theory as T
 from agentsim.cli import main
-from agentsim.errors import AssumptionWarning
 from agentsim.network.weights import metropolis_weights, paper_weights
 
 ROOT = Path(__file__).resolve().parent.parent
 SMALL = ROOT / "scenarios" / "paper_small.toml"
 LARGE = ROOT / "scenarios" / "paper_large.toml"
 GOLDEN = (1 + math.sqrt(5)) / 6  # sigma_2 of the Metropolis ring of 5: 1/3 + 2/3 cos(72 deg)
-ATOL = 1e-9
-
-
-def model_of(data: dict, overrides=()):
-    base = {"name": "t", "seed": 1, "time": {"iterations": 40}}
-    for key, value in data.items():
-        base[key] = {**base.get(key, {}), **value} if isinstance(value, dict) else value
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", AssumptionWarning)
-        return build_model(parse_scenario(base, overrides=overrides))
-
-
-def explicit(values, **over) -> dict:
-    """Two clusters of 3 (followers on a path), complete leader graph, given 1-d values."""
-    data = {
-        "clusters": {"count": 2, "size": 3, "graph": "path", "latency": 0.0},
-        "leaders": {"graph": "complete", "latency": 2.0},
-        "algorithm": {"gamma": 0.5, "beta": 0.2},
-        "initial": {"values": [[v] for v in values]},
-    }
-    for key, value in over.items():
-        data[key] = {**data[key], **value}
-    return data
 
 
 # ---- the quantities, by hand -------------------------------------------------------------
@@ -169,121 +146,6 @@ def test_paper_large_violates_lemma_2_with_its_ring_of_leaders():
     assert all("tau_a = 2 s = 2 iterations" in r for r in th.lemma1)
 
 
-# ---- where the paper proves nothing, the output says so -----------------------------------
-
-
-def test_fresh_self_term_leaves_lemma_2_unproved_only_when_tau_is_positive():
-    base = {"clusters": {"count": 3, "size": 3}, "leaders": {"graph": "path", "latency": 3.0}}
-    fresh = model_of({**base, "algorithm": {"self_term": "fresh", "beta": 0.01}})
-    curves = B.bound_curves(fresh)
-    assert curves["leaders"].startswith("not applicable: self_term = 'fresh'")
-    assert curves["to_leader_average"].startswith("not applicable: self_term = 'fresh'")
-    # The followers' Eq. (1) does not involve the leaders' self term: Lemmas 1 and 3 still hold.
-    assert isinstance(curves["followers_0"], np.ndarray)
-    assert isinstance(curves["follower_lag_0"], np.ndarray)
-    instant = model_of(
-        {**base, "algorithm": {"self_term": "fresh"}, "leaders": {"graph": "path", "latency": 0}}
-    )
-    assert isinstance(B.bound_curves(instant)["leaders"], np.ndarray)  # tau = 0: both readings
-
-
-def test_fresh_self_term_really_escapes_the_delayed_bound():
-    # Why "not applicable" is needed: with x_l(k) as its own term, three leaders on V = J/3
-    # (delta_C = 0, eta = 1 - beta) with tau = 2 and beta = 0.5 overshoot 2 eta^k ||X_l(0)||.
-    data = {"clusters": {"count": 3, "size": 3}, "leaders": {"graph": "complete", "latency": 2}}
-    delayed = model_of({**data, "algorithm": {"beta": 0.5}})
-    fresh = replace(delayed, algorithm=replace(delayed.algorithm, self_term="fresh"))
-    curve = B.bound_curves(delayed)["leader_spread"]
-    spread = B.measured(simulate(fresh, "matrix").x, fresh)["leader_spread"]
-    assert np.flatnonzero(spread > curve + ATOL)[0] == 5
-    assert isinstance(B.bound_curves(fresh)["leader_spread"], str)
-
-
-def test_tau_a_leaves_only_its_own_cluster_unproved():
-    m = model_of({"clusters": {"count": 3, "size": 4, "latency": [0.0, 2.0, 0.0]}})
-    curves = B.bound_curves(m)
-    assert "cluster 1 has tau_a = 2 s = 2 iterations" in curves["followers_1"]
-    assert "cluster 1" in curves["to_leader_average_1"] and "cluster 1" in curves["intra"]
-    for key in ("followers_0", "followers_2", "to_leader_average_0", "leaders"):
-        assert isinstance(curves[key], np.ndarray), key
-
-
-def test_assumption_violations_and_out_of_range_beta_are_not_bounded():
-    paper = model_of(
-        {
-            "allow_assumption_violations": True,
-            "leaders": {"graph": "path", "weights": "paper"},
-            "clusters": {"count": 3, "size": 3},
-        }
-    )
-    assert "(Assumption 2)" in B.bound_curves(paper)["leaders"]
-    steep = model_of(
-        {
-            "clusters": {"count": 3, "size": 3},
-            "leaders": {"graph": "path", "latency": 3.0},
-            "algorithm": {"beta": 0.5},
-        }
-    )
-    assert "violates Lemma 2's condition" in B.bound_curves(steep)["leader_spread"]
-    lonely = model_of({"clusters": {"sizes": [1, 3]}})
-    assert B.bound_curves(lonely)["followers_0"] == "not applicable: cluster 0 has no followers"
-    assert isinstance(B.bound_curves(lonely)["to_leader_average_0"], np.ndarray)
-
-
-# ---- the curves, by hand -----------------------------------------------------------------
-
-
-def test_curves_by_hand_on_two_clusters_of_three():
-    # Agents: cluster 0 = leader 1, followers 3, -1; cluster 1 = leader -1, followers 2, 0.
-    m = model_of(explicit([1, 3, -1, -1, 2, 0]))
-    th = T.analyse(m)
-    assert th.sigma == (0.0, 0.0) and th.delta_c == 0.0  # W_a = J/2 and V = J/2
-    assert th.eta == pytest.approx(0.8) and th.p_max == 3.0
-    assert th.residual == pytest.approx(2 * 3 * 0.2 / 0.5)
-    k = np.arange(41)
-    c = B.bound_curves(m)
-    np.testing.assert_allclose(c["leader_spread"], 2 * 0.8**k * math.sqrt(2))
-    np.testing.assert_allclose(c["leaders"], 4 * 0.8**k * math.sqrt(2))
-    np.testing.assert_allclose(c["followers_0"], [math.sqrt(10)] + [0.0] * 40)
-    np.testing.assert_allclose(c["follower_lag_0"], np.full(41, 2.4))  # leader at its average
-    np.testing.assert_allclose(c["follower_lag_1"], 0.5**k * 2 + 2.4)
-    theorem1 = 2 * 0.8**k * math.sqrt(2) + c["followers_1"] + c["follower_lag_1"]
-    np.testing.assert_allclose(c["to_leader_average_1"], theorem1)
-    np.testing.assert_allclose(c["global"], 2 * c["to_leader_average"])
-
-
-def test_lemma_2_is_tight_up_to_its_factor_two_when_delta_c_is_zero():
-    # V = J/2 kills the delayed term: Y_l(k+1) = (1 - beta) Y_l(k) = eta Y_l(k) exactly.
-    m = model_of(explicit([1, 3, -1, -1, 2, 0]))
-    x = simulate(m, "matrix").x
-    spreads = np.array([T.spread(x[k, m.network.leaders]) for k in range(x.shape[0])])
-    np.testing.assert_allclose(spreads / B.bound_curves(m)["leader_spread"], 0.5, rtol=1e-12)
-
-
-def tight_followers() -> tuple:
-    """Followers on a Metropolis path of 3, started on W's eigenvector (1, 0, -1) (value 2/3)."""
-    m = model_of(
-        {
-            "clusters": {"count": 1, "size": 4, "graph": "path", "latency": 0.0},
-            "initial": {"values": [[0.0], [1.0], [0.0], [-1.0]]},
-            "algorithm": {"gamma": 0.5},
-        }
-    )
-    x = simulate(m, "matrix").x
-    followers = m.network.followers(0)
-    y = np.array([T.spread(x[k, followers]) for k in range(x.shape[0])])
-    return m, y
-
-
-def test_lemma_1_with_exponent_k_is_attained():
-    m, y = tight_followers()
-    th = T.analyse(m)
-    assert th.sigma[0] == pytest.approx(2 / 3)
-    # ||Y(k)|| = (0.5 * 2/3)^k sqrt(2): the proved bound holds with equality.
-    np.testing.assert_allclose(y, B.bound_curves(m)["followers_0"], rtol=1e-12)
-    np.testing.assert_allclose(y, (1 / 3) ** np.arange(41) * math.sqrt(2), rtol=1e-12)
-
-
 @pytest.mark.xfail(
     strict=True,
     reason="Lemma 1 as stated, ((1 - gamma) sigma_a)^(k+1) ||X_a(0)||, is false: the proof "
@@ -294,28 +156,6 @@ def test_lemma_1_as_stated_in_the_paper():
     th = T.analyse(m)
     stated = T.lemma1_curve(th.gamma, th.sigma[0], th.followers_norm0[0], th.iterations, True)
     assert (y <= stated + ATOL).all()
-
-
-def bipartite_followers() -> tuple:
-    """Followers on K_{3,3} (Metropolis: W = (I + A)/4, eigenvalues 1, 1/4, -1/2), started on
-    the eigenvector of -1/2: the second largest *eigenvalue* 1/4 is not the rate, |-1/2| is."""
-    edges = [[i, j] for i in range(3) for j in range(3, 6)]
-    m = model_of(
-        {
-            "clusters": {"count": 1, "size": 7, "graph": "edges", "edges": edges, "latency": 0.0},
-            "initial": {"values": [[0.0]] + [[1.0]] * 3 + [[-1.0]] * 3},
-            "algorithm": {"gamma": 0.5},
-        }
-    )
-    x = simulate(m, "matrix").x
-    y = np.array([T.spread(x[k, m.network.followers(0)]) for k in range(x.shape[0])])
-    return m, y
-
-
-def test_lemma_1_rate_is_the_second_singular_value():
-    m, y = bipartite_followers()
-    assert T.analyse(m).sigma[0] == pytest.approx(0.5)
-    np.testing.assert_allclose(y, B.bound_curves(m)["followers_0"], rtol=1e-12)
 
 
 @pytest.mark.xfail(
@@ -333,64 +173,7 @@ def test_lemma_1_with_sigma_read_as_the_second_largest_eigenvalue():
     assert (y <= curve + ATOL).all()
 
 
-# ---- the simulation inside the bounds ----------------------------------------------------
-
-LEADER_KINDS = ["path", "ring", "complete", "star", "switching", "random"]
-
-
-@st.composite
-def valid_scenarios(draw) -> dict:
-    """Small scenarios that satisfy Assumptions 1-3, with tau_a = 0 and any tau."""
-    count = draw(st.integers(1, 4))
-    sizes = draw(st.lists(st.integers(1, 5), min_size=count, max_size=count))
-    graph = draw(st.sampled_from(["ring", "path", "complete", "erdos_renyi"]))
-    weights = "paper" if graph == "complete" and draw(st.booleans()) else "metropolis"
-    kind = draw(st.sampled_from(LEADER_KINDS))
-    leaders = {"graph": kind, "weights": "metropolis", "latency": draw(st.integers(0, 8))}
-    if kind == "switching":
-        names = st.sampled_from(["path", "ring", "complete", "star"])
-        leaders["graphs"] = draw(st.lists(names, min_size=1, max_size=3))
-    if kind in ("switching", "random"):
-        leaders["period"] = draw(st.integers(1, 5))
-    return {
-        "seed": draw(st.integers(0, 2**16)),
-        "clusters": {"sizes": sizes, "graph": graph, "weights": weights, "latency": 0.0},
-        "leaders": leaders,
-        "algorithm": {"gamma": draw(st.floats(0.05, 1.0)), "self_term": "delayed"},
-        "initial": {"dim": draw(st.integers(1, 2))},
-        "time": {"iterations": 60},
-    }
-
-
-@settings(max_examples=40, deadline=None)
-@given(data=valid_scenarios(), share=st.floats(0.01, 0.99))
-def test_simulation_stays_under_every_bound_when_the_assumptions_hold(data, share):
-    if data["clusters"]["graph"] == "erdos_renyi":
-        data["clusters"]["p"] = 0.7
-    m = model_of(data)
-    beta = share * T.analyse(m).beta_max  # inside Lemma 2's range
-    m = replace(m, algorithm=replace(m.algorithm, beta=beta))
-    th = T.analyse(m)
-    assert th.lemma2_condition and th.lemma2 is None, th.lemma2
-    x = simulate(m, "matrix").x
-    curves = B.bound_curves(th)
-    series = B.measured(x, m)
-    slack = ATOL * max(1.0, th.p_max)
-    for key, curve in curves.items():
-        if isinstance(curve, str):  # only clusters without followers may lack a bound
-            assert "has no followers" in curve, (key, curve)
-            continue
-        over = np.flatnonzero(series[key] > curve + slack)
-        assert over.size == 0, f"{key} exceeds its bound at k = {over[:5]}"
-    # The lemmas' own matrix quantities, norm for norm.
-    net = m.network
-    for k in range(x.shape[0]):
-        assert T.spread(x[k, net.leaders]) <= curves["leader_spread"][k] + slack
-        for a in range(net.n_clusters):
-            if isinstance(curves[f"followers_{a}"], np.ndarray):
-                assert T.spread(x[k, net.followers(a)]) <= curves[f"followers_{a}"][k] + slack
-    report = B.compare(x, m)
-    assert all(r["held"] for r in report.values() if r["applicable"])
+# ---- every state inside the initial hull ----------------------------------------------------
 
 
 @settings(max_examples=40, deadline=None)
@@ -516,40 +299,6 @@ def test_lemma_2_holds_for_a_tiny_beta_although_eta_rounds_to_one():
     th = T.analyse(model)
     assert th.eta == 1.0 and th.lemma2_condition and th.lemma2 is None
     assert T.lemma2_warning(th) is None
-
-
-@pytest.mark.parametrize(
-    "over",
-    [
-        ["leaders.latency=1e308", "time.dt=1e-3"],
-        ["time.dt=5e-324"],
-        ["algorithm.beta=5e-324"],
-        ["algorithm.gamma=5e-324"],
-        ["algorithm.beta=1e-300", "leaders.latency=1e12"],
-    ],
-)
-@pytest.mark.filterwarnings("ignore::agentsim.errors.HorizonWarning")
-def test_theory_of_extreme_values_is_json_ready(over):
-    model = model_of(explicit([1.0, 2.0, 3.0, 4.0, 5.0, 6.0]), over)
-    th = T.analyse(model)
-    assert all(len(line) < 400 for line in T.describe(th))
-    text = json.dumps(B.summary(model, simulate(model, "matrix").x), allow_nan=False)
-    assert "tau_iterations" in text
-
-
-@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the measures' differences overflow
-def test_initial_values_near_the_float_limit_give_finite_norms_where_they_exist():
-    big = 1e308
-    values = [big, -big, big, big, -big, big]
-    model = model_of(explicit(values, algorithm={"gamma": 0.01, "beta": 0.2}))
-    th = T.analyse(model)
-    assert th.p_max == big and th.leaders_norm0 == pytest.approx(math.sqrt(2) * big)
-    assert th.followers_norm0 == (pytest.approx(math.sqrt(2) * big),) * 2
-    assert th.residual == math.inf  # 2 P beta / gamma = 4e309
-    data = B.summary(model, simulate(model, "des").x)
-    json.dumps(data, allow_nan=False)
-    assert data["P"] == big and data["theorem1_residual"] is None
-    assert "exceeds the float range" in data["theorem1_residual_reason"]
 
 
 def test_matrix_norm_and_spread_of_huge_and_non_finite_entries():

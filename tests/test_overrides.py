@@ -1,0 +1,224 @@
+"""Tests of agentsim.config.overrides: ``--set KEY=VALUE`` parsing, applying, the keys an
+override drops, and errors naming --set."""
+
+from __future__ import annotations
+
+import copy
+
+import pytest
+from conftest import BASE, SRC, fails, with_
+
+from agentsim.config.scenario import apply_overrides, parse_scenario
+from agentsim.errors import ScenarioError
+
+
+def test_override_value_types():
+    out = apply_overrides(
+        BASE,
+        [
+            "algorithm.self_term=fresh",
+            "leaders.latency=5",
+            "algorithm.gamma=0.25",
+            "clusters.latency=[0,2,15]",
+            "allow_assumption_violations=true",
+            "description=a = b",
+            "name = spaced ",
+        ],
+    )
+    assert out["algorithm"]["self_term"] == "fresh"
+    assert out["leaders"]["latency"] == 5 and type(out["leaders"]["latency"]) is int
+    assert out["algorithm"]["gamma"] == 0.25
+    assert out["clusters"]["latency"] == [0, 2, 15]
+    assert out["allow_assumption_violations"] is True
+    assert out["description"] == "a = b"
+    assert out["name"] == "spaced"
+
+
+def test_apply_overrides_returns_new_dict():
+    data = with_({"clusters.latency": [0, 1, 2]})
+    before = copy.deepcopy(data)
+    out = apply_overrides(data, ["clusters.count=4", "time.dt=2"])
+    assert data == before
+    assert out["clusters"]["count"] == 4 and out["time"] == {"dt": 2}
+    out["clusters"]["latency"].append(9)
+    assert data == before
+
+
+def test_later_override_wins():
+    s = parse_scenario(BASE, overrides=["seed=1", "seed=2"])
+    assert s.seed == 2
+
+
+def test_override_parsed_scenario():
+    s = parse_scenario(BASE, overrides=["clusters.latency=[0,2,15]", "algorithm.self_term=fresh"])
+    assert s.clusters.latency == (0.0, 2.0, 15.0) and s.algorithm.self_term == "fresh"
+
+
+@pytest.mark.parametrize(
+    ("override", "fragments"),
+    [
+        ("leaders.latncy=5", ["--set: leaders.latncy = 5", 'did you mean "latency"?']),
+        ("leader.latency=5", ["--set: leader.latency = 5", "unknown table leader", '"leaders"?']),
+        ("a.b=1", ["--set: a.b = 1", "unknown table a; tables are", '"time"']),
+        ("name.x=1", ["--set: name.x = 1", "name is not a table"]),
+        ("sed=3", ["--set: sed = 3", 'did you mean "seed"?']),
+        ("time=3", ["--set: time = 3", "is a table", "time.dt"]),
+        ("time.dt.x=3", ["--set: time.dt.x = 3", ": time.dt is not a table"]),
+        ("time.dtt.x=3", ["--set: time.dtt = 3", "unknown key in [time]", '"dt"?']),
+        ("leaders.latency", ["--set: leaders.latency: ", "KEY=VALUE"]),
+        ("=5", ["--set: =5", "KEY=VALUE"]),
+    ],
+)
+def test_override_errors(override, fragments):
+    with pytest.raises(ScenarioError) as info:
+        apply_overrides(BASE, [override])
+    assert info.value.source == "--set"
+    for fragment in fragments:
+        assert fragment in str(info.value)
+    fails(BASE, *fragments, overrides=[override])
+
+
+def test_override_source_parameter():
+    with pytest.raises(ScenarioError, match=r"^cli: time\.dtt"):
+        apply_overrides(BASE, ["time.dtt=1"], source="cli")
+
+
+def test_override_into_non_table_is_an_error():
+    with pytest.raises(ScenarioError, match="not a table"):
+        apply_overrides(with_({"time": 3}), ["time.dt=2"])
+
+
+def test_invalid_overridden_value_names_set_as_source():
+    error = fails(BASE, "--set: algorithm.gamma = 2", "in (0, 1]", overrides=["algorithm.gamma=2"])
+    assert error.source == "--set"
+    error = fails(BASE, "--set: time.dt = nan", "finite", overrides=["time.dt=nan"])
+    fails(BASE, "--set: clusters.latency[1] = -1", overrides=["clusters.latency=[0,-1,0]"])
+    # a bad value from the file still names the file
+    fails(with_({"time.dt": 0}), f"{SRC}: time.dt = 0", overrides=["algorithm.gamma=0.3"])
+
+
+def test_override_graph_change_drops_file_params():
+    data = with_({"clusters.neighbors": 4, "clusters.latency": 1})
+    s = parse_scenario(data, source=SRC, overrides=["clusters.graph=complete"])
+    assert s.clusters.graph == "complete" and s.clusters.latency == (1.0,) * 3
+    out = apply_overrides(data, ["clusters.graph=complete"])
+    assert "neighbors" not in out["clusters"] and out["clusters"]["latency"] == 1
+    # params that apply to the new graph stay
+    geo = with_({"clusters.graph": "geometric", "clusters.radius": 0.4, "clusters.max_tries": 7})
+    s = parse_scenario(geo, overrides=["clusters.graph=erdos_renyi", "clusters.p=0.3"])
+    assert (s.clusters.p, s.clusters.max_tries) == (0.3, 7)
+    leaders = with_({"leaders.graph": "switching", "leaders.graphs": ["ring"], "leaders.period": 3})
+    s = parse_scenario(leaders, overrides=["leaders.graph=random"])
+    assert (s.leaders.graph, s.leaders.period, s.leaders.graphs) == ("random", 3, None)
+
+
+def test_override_graph_change_keeps_other_overrides():
+    data = with_({"clusters.neighbors": 4})
+    out = apply_overrides(data, ["clusters.radius=0.5", "clusters.graph=complete"])
+    assert "neighbors" not in out["clusters"] and out["clusters"]["radius"] == 0.5
+    fails(
+        data,
+        "--set: clusters.radius = 0.5",
+        'applies only to graph = "geometric"',
+        overrides=["clusters.radius=0.5", "clusters.graph=complete"],
+    )
+
+
+def test_override_param_without_graph_change_is_checked():
+    fails(BASE, "--set: clusters.radius = 0.5", '"geometric"', overrides=["clusters.radius=0.5"])
+
+
+def test_override_graph_without_change_of_kind_keeps_params():
+    data = with_({"clusters.neighbors": 4, "clusters.size": 6})
+    assert parse_scenario(data, overrides=["clusters.graph=ring"]).clusters.neighbors == 4
+
+
+def test_override_to_invalid_graph_reports_graph():
+    fails(
+        with_({"clusters.neighbors": 4}),
+        '--set: clusters.graph = "rnig"',
+        'did you mean "ring"?',
+        overrides=["clusters.graph=rnig"],
+    )
+
+
+def test_expect_keys_can_be_overridden():
+    s = parse_scenario(BASE, overrides=["expect.consensus=false"])
+    assert s.expect.as_dict() == {"consensus": False}
+    with pytest.raises(ScenarioError, match='did you mean "consensus"'):
+        parse_scenario(BASE, overrides=["expect.consensu=false"])
+
+
+@pytest.mark.parametrize(
+    ("base", "override", "gone", "expected"),
+    [
+        ({"clusters": {"count": 3, "sizes": [2, 5, 3]}}, "clusters.size=4", "sizes", (4, 4, 4)),
+        ({"clusters": {"count": 3, "size": 4}}, "clusters.sizes=[2,3]", "size", (2, 3)),
+    ],
+)
+def test_size_and_sizes_override_each_other(base, override, gone, expected):
+    data = {"name": "t", **base}
+    out = apply_overrides(data, [override])
+    assert gone not in out["clusters"]
+    s = parse_scenario(data, SRC, [override])
+    assert s.clusters.sizes == expected and s.clusters.count == len(expected)
+    # sizes say how many clusters: an overridden sizes drops the file's count too,
+    # but not one that is overridden with it
+    fails(
+        {"name": "t", "clusters": {"count": 3, "size": 4}},
+        "--set: clusters.sizes = [2, 3]",
+        "clusters.count = 3",
+        overrides=["clusters.count=3", "clusters.sizes=[2, 3]"],
+    )
+    # without a count the file's sizes gave, size needs one
+    fails(
+        {"name": "t", "clusters": {"sizes": [2, 5]}},
+        "clusters.count",
+        overrides=["clusters.size=4"],
+    )
+
+
+def test_initial_values_and_low_high_override_each_other():
+    data = with_({"initial.low": -1, "initial.high": 1, "clusters.count": 1, "clusters.size": 2})
+    s = parse_scenario(data, SRC, ["initial.values=[3, 4]"])
+    assert s.initial.values == ((3.0,), (4.0,))
+    given_values = with_({"initial.values": [3, 4], "clusters.count": 1, "clusters.size": 2})
+    s = parse_scenario(given_values, SRC, ["initial.low=-2"])
+    assert (s.initial.values, s.initial.low, s.initial.high) == (None, -2.0, 4.0)
+    # Both from overrides: they conflict, and the overrides are blamed.
+    fails(
+        data,
+        "--set: initial.low = -1",
+        "cannot be given together with initial.values",
+        overrides=["initial.values=[3, 4]", "initial.low=-1"],
+    )
+    # Both from the file: still an error naming the file.
+    fails(with_({"initial.values": [0] * 12, "initial.low": 0}), f"{SRC}: initial.low = 0")
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        ("initial.values=[1, 2", "[1, 2 is not valid TOML"),
+        ('name="abc', '"abc is not valid TOML'),
+        ("time.dt=1.2.3", "1.2.3 is not valid TOML"),
+        ("time.dt={a=}", "{a=} is not valid TOML"),
+        ("time.dt=-x", "-x is not valid TOML"),
+        ("time.dt=.5", ".5 is not valid TOML"),
+        ("time.dt=+", "+ is not valid TOML"),
+        ("time.dt=1\nx = 2", "is not one TOML value"),
+    ],
+)
+def test_invalid_toml_in_set_is_an_error_naming_the_key(text, fragment):
+    with pytest.raises(ScenarioError) as info:
+        apply_overrides(BASE, [text])
+    assert info.value.source == "--set" and info.value.key == text.partition("=")[0]
+    assert fragment in str(info.value)
+
+
+def test_bare_words_in_set_stay_strings():
+    assert parse_scenario(BASE, overrides=["algorithm.self_term=fresh"]).algorithm.self_term == (
+        "fresh"
+    )
+    assert apply_overrides(BASE, ["description=two words"])["description"] == "two words"
+    assert apply_overrides(BASE, ["description="])["description"] == ""
