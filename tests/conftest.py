@@ -18,6 +18,30 @@ from agentsim.config.validate import Context
 from agentsim.engines.base import usable_delays
 from agentsim.errors import AssumptionWarning, HorizonWarning, ScenarioError
 
+#: A scenario small enough for any command to run in moments: 8 agents, 30 iterations.
+TINY = """
+name = "tiny"
+seed = 5
+[time]
+iterations = 30
+[clusters]
+count = 2
+size = 4
+graph = "path"
+latency = 1.0
+[leaders]
+graph = "path"
+latency = 3.0
+"""
+
+
+@pytest.fixture
+def tiny(tmp_path: Path) -> Path:
+    """:data:`TINY` as ``tiny.toml`` in the test's temporary directory."""
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY)
+    return path
+
 
 def one_line_error(capsys, *fragments: str) -> str:
     """Assert stderr is one ``agentsim: error: ...`` line holding every fragment; return it."""

@@ -17,26 +17,12 @@ import textwrap
 from pathlib import Path
 
 import pytest
+from conftest import TINY
 
 from agentsim import engines
 from agentsim.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
-
-TINY = """
-name = "tiny"
-seed = 5
-[time]
-iterations = 30
-[clusters]
-count = 2
-size = 4
-graph = "path"
-latency = 1.0
-[leaders]
-graph = "path"
-latency = 3.0
-"""
 
 
 def snapshot(directory: Path) -> dict[str, str]:

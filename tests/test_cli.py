@@ -18,28 +18,6 @@ from agentsim.io import output
 ROOT = Path(__file__).resolve().parent.parent
 SMALL = ROOT / "scenarios" / "paper_small.toml"
 
-TINY = """
-name = "tiny"
-seed = 5
-[time]
-iterations = 30
-[clusters]
-count = 2
-size = 4
-graph = "path"
-latency = 1.0
-[leaders]
-graph = "path"
-latency = 3.0
-"""
-
-
-@pytest.fixture
-def tiny(tmp_path: Path) -> Path:
-    path = tmp_path / "tiny.toml"
-    path.write_text(TINY)
-    return path
-
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:
     return subprocess.run(

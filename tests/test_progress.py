@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import io
-from pathlib import Path
 
 import pytest
 from conftest import Terminal
@@ -13,28 +12,6 @@ from agentsim.config.build import build_model
 from agentsim.config.scenario import load_scenario
 from agentsim.engines import simulate
 from agentsim.sinks import Sinks
-
-TINY = """
-name = "tiny"
-seed = 5
-[time]
-iterations = 30
-[clusters]
-count = 2
-size = 4
-graph = "path"
-latency = 1.0
-[leaders]
-graph = "path"
-latency = 3.0
-"""
-
-
-@pytest.fixture
-def tiny(tmp_path: Path) -> Path:
-    path = tmp_path / "tiny.toml"
-    path.write_text(TINY)
-    return path
 
 
 def test_progress_draws_the_iterations_on_a_terminal_and_clears_them(tiny):
