@@ -1,7 +1,8 @@
-"""A finished run, as every engine returns it and every sink receives it.
+"""A finished run, as every engine returns it and every sink receives it, and its message trace.
 
 A leaf of the core: it imports the model and the measures it describes, and
 neither :mod:`agentsim.engines` nor :mod:`agentsim.sinks`, which both import it.
+The engines collect a :class:`Trace` with :mod:`agentsim.engines.trace`.
 """
 
 from __future__ import annotations
@@ -13,7 +14,77 @@ import numpy as np
 from agentsim.analysis.metrics import Measures
 from agentsim.model import Model
 
-__all__ = ["Result"]
+__all__ = ["LOST", "Result", "Trace"]
+
+#: ``usable`` of a message that was lost (never delivered); no channel loses one yet.
+LOST = -1
+
+_FIELDS = ("sender", "receiver", "sent", "usable")
+
+
+@dataclass(frozen=True)
+class Trace:
+    """Every point-to-point message of a run, one row per message (one per receiver).
+
+    Rows are in the order the messages were sent: by ``sent``, then sender id,
+    then channel (the algorithm's term order), then receiver id.  Both engines
+    give the same rows in the same order.
+
+    Attributes
+    ----------
+    sender, receiver : numpy.ndarray of int64, shape (messages,)
+        Agent ids.
+    sent : numpy.ndarray of int64, shape (messages,)
+        Iteration at which it was sent, ``0 .. iterations - 1``.
+    usable : numpy.ndarray of int64, shape (messages,)
+        Iteration from which the receiver may use it, ``sent + d`` with ``d``
+        the channel's delay in iterations capped at ``iterations`` (as the
+        engines simulate it, :class:`~agentsim.delays.Delays`); ``usable >=
+        iterations`` means it arrives after the last update (in flight at the
+        end), :data:`LOST` (``-1``) that it was lost.
+    value : numpy.ndarray of float64, shape (messages, dim)
+        What it carried: the sender's state ``x(sent)`` (after quantization,
+        once channels quantize).
+    """
+
+    sender: np.ndarray
+    receiver: np.ndarray
+    sent: np.ndarray
+    usable: np.ndarray
+    value: np.ndarray
+
+    def __post_init__(self) -> None:
+        n = self.sender.shape[0]
+        for name in _FIELDS:
+            column = getattr(self, name)
+            if column.dtype != np.int64 or column.shape != (n,):
+                raise ValueError(
+                    f"trace {name}: want int64 of shape ({n},), got {column.dtype} {column.shape}"
+                )
+        if self.value.dtype != np.float64 or self.value.ndim != 2 or len(self.value) != n:
+            raise ValueError(
+                f"trace value: want float64 of shape ({n}, dim), got "
+                f"{self.value.dtype} {self.value.shape}"
+            )
+        for name in (*_FIELDS, "value"):
+            getattr(self, name).setflags(write=False)
+
+    def __len__(self) -> int:
+        """Number of messages."""
+        return int(self.sender.shape[0])
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """``{name: array}`` of the five columns, as ``--trace`` writes them."""
+        return {name: getattr(self, name) for name in (*_FIELDS, "value")}
+
+    @staticmethod
+    def nbytes(messages: int, dim: int) -> int:
+        """Bytes a trace of ``messages`` messages of ``dim`` holds: ``messages * (dim + 4) * 8``.
+
+        >>> Trace.nbytes(10_000 * 200 * 10, 1) / 1e6
+        800.0
+        """
+        return messages * (dim + len(_FIELDS)) * 8
 
 
 @dataclass(frozen=True)
@@ -37,6 +108,8 @@ class Result:
     messages : dict of str to int
         Point-to-point messages ``sent``, ``delivered`` and ``in_flight`` at the
         end; empty for the matrix engine, which passes no messages.
+    trace : Trace or None
+        Every point-to-point message, when the run was asked for it; else None.
     """
 
     model: Model
@@ -46,6 +119,7 @@ class Result:
     measures: Measures
     wall_seconds: float
     messages: dict[str, int] = field(default_factory=dict)
+    trace: Trace | None = None
 
     @property
     def t(self) -> np.ndarray:

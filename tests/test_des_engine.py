@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from conftest import horizon_model, small
 
 from agentsim import build_model, parse_scenario, simulate
+from agentsim.engines.des import channels
 
 
 def test_uniform_delay_uses_exactly_the_value_d_iterations_old():
@@ -74,3 +76,19 @@ def test_flat_leaders_hear_their_followers_and_messages_follow_the_whole_graph()
     # 3 followers to the leader; 2 leader links.  Delivered when k + d <= 9.
     assert result.messages["sent"] == 10 * (2 * 10 + 2)
     assert result.messages["delivered"] == 8 * 2 * 10 + 5 * 2
+
+
+def test_an_untraced_run_uses_plain_channels_and_a_traced_one_traces_every_send(monkeypatch):
+    """Tracing is off the untraced path: no TracedChannel is made unless asked."""
+    model = build_model(parse_scenario(small(time={"iterations": 6})))
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a TracedChannel in an untraced run")
+
+    with monkeypatch.context() as m:
+        m.setattr(channels.TracedChannel, "__init__", refuse)
+        assert simulate(model, "des").trace is None
+        with pytest.raises(AssertionError, match="TracedChannel"):
+            simulate(model, "des", trace=True)
+    result = simulate(model, "des", trace=True)
+    assert len(result.trace) == result.messages["sent"]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
@@ -106,15 +107,27 @@ def no_work(monkeypatch):
         (["--out", "{tmp}/d", "--rrd", "{tmp}/./d"], "name the same path"),
         (["--rrd", "/dev/null"], "is a character device"),
         (["--rrd", "{tmp}/tiny.toml/r.rrd"], "which is not a directory"),
+        (["--trace", ""], "--trace '': the path is empty; give a file, e.g. --trace trace.npz"),
+        (["--trace", "{tmp}"], "is a directory; give a file name"),
+        (["--trace", "{tmp}/link"], "is a symbolic link"),
+        (["--trace", "{tmp}/fifo"], "is a FIFO; a trace replaces only a regular file"),
+        (["--out", "{tmp}/d", "--trace", "{tmp}/d"], "name the same path"),
+        (["--rrd", "{tmp}/t", "--trace", "{tmp}/./t"], "name the same path"),
+        (["--out", "{tmp}/d", "--trace", "{tmp}/d/t.npz"], "the trace lies inside the output"),
     ],
 )
 def test_run_refuses_bad_outputs_before_building_the_model(
     tmp_path, tiny, no_work, capsys, options, problem
 ):
+    if "{tmp}/link" in options:
+        (tmp_path / "link").symlink_to(tiny)
+    if "{tmp}/fifo" in options:
+        os.mkfifo(tmp_path / "fifo")
+    before = names(tmp_path)
     options = [o.replace("{tmp}", str(tmp_path)) for o in options]
     assert main(["run", tiny, *options]) == 2
     one_line_error(capsys, problem)
-    assert names(tmp_path) == ["tiny.toml"]
+    assert names(tmp_path) == before
 
 
 @pytest.mark.parametrize(
@@ -166,6 +179,21 @@ def test_a_run_failing_after_the_simulation_changes_neither_out_nor_rrd(
         assert names(out.parent) == ["out"] and names(rrd.parent) == ["x.rrd"]
     if where == "writing" and not isinstance(exc, KeyboardInterrupt):
         one_line_error(capsys, f"--out '{out}': cannot write summary.json", "No space left")
+
+
+@pytest.mark.parametrize("earlier", [False, True])
+def test_a_run_failing_after_the_simulation_leaves_the_trace_as_it_was(
+    tmp_path, tiny, monkeypatch, capsys, earlier
+):
+    out, trace = tmp_path / "out", tmp_path / "t.npz"
+    args = ["run", tiny, "--out", str(out), "--trace", str(trace)]
+    if earlier:
+        assert main(args) == 0
+    before = snapshot(tmp_path)
+    monkeypatch.setattr(output, "_json", lambda data: failing(OSError(28, "No space left")))
+    assert main(args) == 2
+    assert snapshot(tmp_path) == before
+    assert names(tmp_path) == (["out", "t.npz", "tiny.toml"] if earlier else ["tiny.toml"])
 
 
 def test_a_second_run_replaces_both_outputs(tmp_path, tiny, capsys):

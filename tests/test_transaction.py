@@ -226,3 +226,66 @@ def test_an_out_holding_the_working_directory_is_refused(tmp_path, monkeypatch):
     for out in (".", "..", str(tmp_path / "out")):
         with pytest.raises(OutputError, match="holds the working directory"):
             preflight(out=out, files=RUN_FILES)
+
+
+# -- single files besides --rrd (extra=, e.g. --trace) -----------------------------------------
+
+
+def test_an_extra_file_appears_with_the_directory_and_the_recording(old, tmp_path):
+    rrd, trace = tmp_path / "run.rrd", tmp_path / "t.npz"
+    trace.write_bytes(b"old trace")
+    with preflight(out=old, rrd=rrd, files="ab", extra={"--trace": trace}) as outputs:
+        assert outputs.write_file("--trace", text("new trace")) == trace
+        outputs.stage_rrd().write_bytes(b"new recording")
+        outputs.write({"a": text("new a")})
+        assert trace.read_bytes() == b"old trace" and not rrd.exists()
+        assert outputs.path("--trace") == trace and outputs.path("--other") is None
+    assert trace.read_bytes() == b"new trace" and rrd.read_bytes() == b"new recording"
+    assert snapshot(old) == {"a": b"new a"}
+    assert names(tmp_path) == ["out", "run.rrd", "t.npz"]
+
+
+def test_a_recording_failing_at_the_commit_puts_the_older_extra_file_back(old, tmp_path):
+    """The trace is renamed in first; the --rrd turned FIFO fails next: the old trace returns."""
+    rrd, trace = tmp_path / "run.rrd", tmp_path / "t.npz"
+    trace.write_bytes(b"old trace")
+    before = snapshot(old)
+    fails = pytest.raises(OutputError, match="a recording replaces only a regular file")
+    with fails, preflight(out=old, rrd=rrd, files="ab", extra={"--trace": trace}) as outputs:
+        outputs.write_file("--trace", text("new trace"))
+        outputs.stage_rrd().write_bytes(b"new recording")
+        outputs.write({"a": text("new a")})
+        os.mkfifo(rrd)
+    assert trace.read_bytes() == b"old trace" and snapshot(old) == before
+    assert names(tmp_path) == ["out", "run.rrd", "t.npz"]
+
+
+def test_a_new_extra_file_goes_again_when_the_commit_fails(tmp_path):
+    rrd, trace = tmp_path / "run.rrd", tmp_path / "t.npz"
+    with pytest.raises(OutputError), preflight(rrd=rrd, extra={"--trace": trace}) as outputs:
+        outputs.write_file("--trace", text("new trace"))
+        outputs.stage_rrd().write_bytes(b"new recording")
+        rrd.mkdir()
+    assert names(tmp_path) == ["run.rrd"] and not any(rrd.iterdir())
+
+
+@pytest.mark.parametrize(
+    ("extra", "problem"),
+    [
+        ({"rrd": "x"}, r"^--trace 'x' and --rrd 'x' name the same path"),
+        ({"out": "x"}, r"^--out 'x' and --trace 'x' name the same path"),
+        ({"out": "x", "trace": "x/t.npz"}, "the trace lies inside the output directory"),
+        ({"rrd": "x/r.rrd"}, "the recording lies under the trace file"),
+        ({"trace": ""}, r"^--trace '': the path is empty; give a file, e.g. --trace trace.npz"),
+        ({"trace": "."}, "is a directory; give a file name, e.g. ./trace.npz"),
+    ],
+)
+def test_an_extra_file_is_checked_like_the_recording(tmp_path, monkeypatch, extra, problem):
+    monkeypatch.chdir(tmp_path)
+    trace = extra.pop("trace", "x")
+    with pytest.raises(OutputError, match=problem):
+        preflight(**extra, extra={"--trace": trace})
+    assert names(tmp_path) == []
+    os.mkfifo(tmp_path / "p")
+    with pytest.raises(OutputError, match=r"^--trace 'p': is a FIFO; a trace replaces only a"):
+        preflight(extra={"--trace": "p"})

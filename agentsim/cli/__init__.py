@@ -36,7 +36,7 @@ from agentsim.config.scenario import Scenario, load_scenario
 from agentsim.delays import iterations_text
 from agentsim.engines import ENGINES, Result, simulate
 from agentsim.errors import AgentsimError, AgentsimWarning, Terminated, toml_value
-from agentsim.io.output import RUN_FILES, write_outputs
+from agentsim.io.output import RUN_FILES, trace_writer, write_outputs
 from agentsim.io.transaction import Outputs, preflight
 from agentsim.model import Model
 from agentsim.sinks import Sinks
@@ -186,6 +186,12 @@ def _parser() -> argparse.ArgumentParser:
         help="save a Rerun recording of the run to FILE (open it with: rerun FILE)",
     )
     run.add_argument(
+        "--trace",
+        metavar="FILE",
+        help="write every point-to-point message (sender, receiver, sent, usable, value) "
+        "to FILE as an npz",
+    )
+    run.add_argument(
         "--spawn",
         action="store_true",
         help="open a Rerun viewer and stream the run to it as it runs",
@@ -222,23 +228,25 @@ def _simulate(
     when ``outputs`` commits.
     """
     progress = Progress()
+    trace = args.trace is not None
     try:
         if outputs.rrd is None and not args.spawn and args.connect is None:
-            return simulate(model, args.engine, progress)
+            return simulate(model, args.engine, progress, trace=trace)
         from agentsim.io import rerun as rerun_output
 
         where = {"outputs": outputs, "spawn": args.spawn, "connect": args.connect}
         with rerun_output.recording_session("agentsim", **where) as recording:
             live = args.engine == "des"
             sink = rerun_output.RerunSink(recording, scenario=scenario, live=live)
-            return simulate(model, args.engine, Sinks([progress, sink]))
+            return simulate(model, args.engine, Sinks([progress, sink]), trace=trace)
     finally:
         progress.close()  # a run that fails leaves no bar behind
 
 
 def _run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, args.overrides)
-    outputs = preflight(out=args.out, rrd=args.rrd, files=RUN_FILES)
+    extra = {} if args.trace is None else {"--trace": args.trace}
+    outputs = preflight(out=args.out, rrd=args.rrd, files=RUN_FILES, extra=extra)
     if args.spawn:
         from agentsim.io.rerun.recording import check_spawn
 
@@ -247,11 +255,15 @@ def _run(args: argparse.Namespace) -> int:
     warning = theory.lemma2_warning(theory.analyse(model))
     if warning:
         print(f"agentsim: warning: {warning}", file=sys.stderr)
-    with outputs:  # --out and --rrd appear together at the end, or not at all
+    with outputs:  # --out, --rrd and --trace appear together at the end, or not at all
         result = _simulate(args, scenario, model, outputs)
         for line in report(result):
             print(line)
         written = [] if args.out is None else write_outputs(outputs, result, scenario, __version__)
+        if result.trace is not None:
+            outputs.write_file("--trace", trace_writer(result.trace))
+    if result.trace is not None:
+        print(f"traced     {args.trace} ({len(result.trace)} messages)")
     if args.rrd is not None:
         print(f"recorded   {args.rrd} (open it with: rerun {args.rrd})")
     if written:

@@ -48,8 +48,13 @@ def collector_paused() -> Iterator[None]:
             gc.enable()
 
 
-def simulate(model: Model, engine: str = "des", sink: Sink | None = None) -> Result:
+def simulate(
+    model: Model, engine: str = "des", sink: Sink | None = None, *, trace: bool = False
+) -> Result:
     """Run ``model`` on ``engine`` (``"des"`` or ``"matrix"``), reporting to ``sink``.
+
+    ``trace``: keep every point-to-point message in :attr:`Result.trace`
+    (else None); both engines give the same trace.
 
     Raises
     ------
@@ -58,4 +63,5 @@ def simulate(model: Model, engine: str = "des", sink: Sink | None = None) -> Res
     """
     check_choice("engine", engine, ENGINES)
     with collector_paused():
-        return ENGINES[engine](model, sink)
+        run = ENGINES[engine]
+        return run(model, sink, trace=True) if trace else run(model, sink)

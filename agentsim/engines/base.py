@@ -13,7 +13,7 @@ import numpy as np
 from agentsim.analysis.metrics import Measures
 from agentsim.delays import Delays
 from agentsim.model import Model
-from agentsim.result import Result
+from agentsim.result import Result, Trace
 from agentsim.sinks import Sink
 
 __all__ = ["Recorder", "Result", "usable_delays"]
@@ -52,8 +52,8 @@ class Recorder:
             self.x[row] = x
         self.sink.iteration(k, x, self.measures.record(k, x))
 
-    def result(self, messages: dict[str, int] | None = None) -> Result:
-        """The finished run; reports it to the sink."""
+    def result(self, messages: dict[str, int] | None = None, trace: Trace | None = None) -> Result:
+        """The finished run, with its message counts and trace if any; reports it to the sink."""
         self.x.setflags(write=False)
         result = Result(
             self.model,
@@ -63,6 +63,7 @@ class Recorder:
             self.measures,
             time.perf_counter() - self._started,
             dict(messages or {}),
+            trace,
         )
         self.sink.finish(result)
         return result

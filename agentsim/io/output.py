@@ -1,4 +1,6 @@
-"""What a run writes with ``--out``: ``trajectory.npz``, ``network.npz`` and ``summary.json``.
+"""What a run writes: ``trajectory.npz``, ``network.npz``, ``summary.json``; its trace.
+
+``--out`` holds the first three; ``--trace`` is the message trace, one npz.
 
 The files are written all or nothing, with the command's recording, by
 :mod:`agentsim.io.transaction`.
@@ -16,13 +18,14 @@ from agentsim.analysis import bounds
 from agentsim.analysis.metrics import MEASURES
 from agentsim.config.scenario import Scenario
 from agentsim.io.transaction import Outputs, Writer, write_files
-from agentsim.result import Result
+from agentsim.result import Result, Trace
 
 __all__ = [
     "RUN_FILES",
     "network_arrays",
     "run_writers",
     "summary",
+    "trace_writer",
     "trajectory_arrays",
     "write_outputs",
 ]
@@ -105,6 +108,15 @@ def _npz(arrays: dict[str, np.ndarray]) -> Writer:
 
 def _json(data: dict) -> Writer:
     return lambda f: f.write((json.dumps(data, indent=2, allow_nan=False) + "\n").encode())
+
+
+def trace_writer(trace: Trace) -> Writer:
+    """The ``--trace`` file: an npz of ``sender``, ``receiver``, ``sent``, ``usable``, ``value``.
+
+    The four int64 arrays have shape ``(messages,)``, ``value`` float64
+    ``(messages, dim)`` (see :class:`~agentsim.result.Trace`).
+    """
+    return _npz(trace.arrays())
 
 
 def run_writers(result: Result, scenario: Scenario, version: str) -> dict[str, Writer]:

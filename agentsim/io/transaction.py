@@ -1,19 +1,22 @@
-"""All-or-nothing outputs: a command's ``--out`` directory and ``--rrd`` recording as one step.
+"""All-or-nothing outputs: a command's ``--out``, ``--rrd`` and other files as one step.
 
 - :func:`preflight` checks every path before any work is done (nothing is
   created): an ``--out`` that is a file or lies under one, a name too long for
   the filesystem, a directory that cannot be written, an ``--out`` holding
-  files agentsim does not write there, an ``--rrd`` that is a directory, a
-  symbolic link, a FIFO or a device, ``--out`` and ``--rrd`` naming the same
-  path, or an empty path are each an :class:`~agentsim.errors.OutputError`.
+  files agentsim does not write there, an ``--rrd`` (or other single file,
+  e.g. ``--trace``) that is a directory, a symbolic link, a FIFO or a device,
+  two options naming the same path, or an empty path are each an
+  :class:`~agentsim.errors.OutputError`.
 - :class:`Outputs`, the transaction :func:`preflight` returns, writes the
-  directory whole into a hidden sibling, ``.<name>.<random>.part/``, and the
-  recording into ``.<name>.<random>.part`` beside the ``.rrd``.
-- Only when the command succeeded are both renamed into place, together, at
+  directory whole into a hidden sibling, ``.<name>.<random>.part/``, and each
+  single file (the recording, a trace) into ``.<name>.<random>.part`` beside it.
+- Only when the command succeeded are all renamed into place, together, at
   the end.  An older output directory is replaced as a whole (renamed aside,
-  the new one renamed in, the old one deleted), an older recording by the
-  rename alone.  On any error, interrupt included, everything staged is
-  removed and nothing at the final paths has changed.
+  the new one renamed in, the old one deleted); so is an older single file,
+  except the last one renamed (the recording, when there is one), which is
+  replaced by the rename alone: that rename commits.  On any error,
+  interrupt included, everything staged is removed and nothing at the final
+  paths has changed.
 
 This module knows nothing of what the files hold (:mod:`agentsim.io.output`,
 :mod:`agentsim.io.sweep_output`) and never imports ``rerun``: the recording code
@@ -64,19 +67,31 @@ class _Target:
         return f".{self.final.name[:_STAGE_NAME]}.", suffix
 
 
-_EXAMPLE = {"--out": "a new directory, e.g. --out results", "--rrd": "a file, e.g. --rrd run.rrd"}
+_FILES = {"--rrd": ("recording", "run.rrd"), "--trace": ("trace", "trace.npz")}
+"""Single-file options: what each holds (for messages) and an example name."""
+
+
+def _kind(option: str) -> tuple[str, str]:
+    """``(noun, example name)`` of a single-file option."""
+    return _FILES.get(option, ("file", "FILE"))
+
+
+def _example(option: str) -> str:
+    if option == "--out":
+        return "a new directory, e.g. --out results"
+    return f"a file, e.g. {option} {_kind(option)[1]}"
 
 
 def _target(option: str, path: str | os.PathLike, *, follow: bool) -> _Target:
     """The resolved target of ``option``; ``follow``: resolve a symbolic link at the end too."""
     given = os.fspath(path)
     if given == "":
-        raise OutputError(f"{option} '': the path is empty; give {_EXAMPLE[option]}")
+        raise OutputError(f"{option} '': the path is empty; give {_example(option)}")
     absolute = Path(os.path.abspath(given))
     final = absolute.resolve() if follow else absolute.parent.resolve() / absolute.name
     target = _Target(option, given, final)
     if final.parent == final:
-        raise target.error(f"is the filesystem root; give {_EXAMPLE[option]}")
+        raise target.error(f"is the filesystem root; give {_example(option)}")
     return target
 
 
@@ -160,30 +175,38 @@ _KINDS = (
 )
 
 
-def _check_rrd(target: _Target) -> None:
-    """An ``--rrd`` that is new or a regular file (replaced only by the final rename)."""
+def _check_file(target: _Target) -> None:
+    """A single file (``--rrd``, ``--trace``) that is new or a regular file."""
     try:
         mode = os.lstat(target.final).st_mode
     except (FileNotFoundError, NotADirectoryError):  # new, or under a file (_check_place says)
         return
     except OSError as exc:
         raise target.error(f"cannot inspect it: {exc.strerror or exc}") from exc
+    noun, example = _kind(target.option)
     if stat.S_ISDIR(mode):
-        raise target.error(f"is a directory; give a file name, e.g. {target.given}/run.rrd")
+        raise target.error(f"is a directory; give a file name, e.g. {target.given}/{example}")
     for test, kind in _KINDS:
         if test(mode):
-            raise target.error(f"is {kind}; a recording replaces only a regular file")
+            raise target.error(f"is {kind}; a {noun} replaces only a regular file")
 
 
-def _check_apart(out: _Target, rrd: _Target) -> None:
-    """``--out`` and ``--rrd`` neither the same path nor one inside the other."""
-    both = f"--out {out.given!r} and --rrd {rrd.given!r}"
-    if out.final == rrd.final:
-        raise OutputError(f"{both} name the same path {str(out.final)!r}; give each its own")
-    if out.final in rrd.final.parents:
-        raise OutputError(f"{both}: the recording lies inside the output directory; put it beside")
-    if rrd.final in out.final.parents:
-        raise OutputError(f"{both}: the output directory lies under the recording file")
+def _noun(target: _Target) -> str:
+    return "output directory" if target.option == "--out" else _kind(target.option)[0]
+
+
+def _check_apart(a: _Target, b: _Target) -> None:
+    """Two targets neither the same path nor one inside the other."""
+    both = f"{a.option} {a.given!r} and {b.option} {b.given!r}"
+    if a.final == b.final:
+        raise OutputError(f"{both} name the same path {str(a.final)!r}; give each its own")
+    for outer, inner in ((a, b), (b, a)):
+        if outer.final in inner.final.parents:
+            if outer.option == "--out":
+                where = f"the {_noun(inner)} lies inside the output directory; put it beside"
+            else:
+                where = f"the {_noun(inner)} lies under the {_noun(outer)} file"
+            raise OutputError(f"{both}: {where}")
 
 
 def preflight(
@@ -191,8 +214,9 @@ def preflight(
     out: str | os.PathLike | None = None,
     rrd: str | os.PathLike | None = None,
     files: Iterable[str] = (),
+    extra: Mapping[str, str | os.PathLike] | None = None,
 ) -> Outputs:
-    """Check ``--out`` and ``--rrd`` before any work; return their (not yet staged) transaction.
+    """Check ``--out``, ``--rrd`` and ``extra`` before any work; return their transaction.
 
     Parameters
     ----------
@@ -203,6 +227,9 @@ def preflight(
         The recording: new, or a regular file.
     files : iterable of str
         The names the command writes into ``out``, e.g. :data:`RUN_FILES`.
+    extra : mapping of str to path, optional
+        Other single files, by option: ``{"--trace": path}``; each checked as
+        ``rrd`` is, written with :meth:`Outputs.write_file`.
 
     Returns
     -------
@@ -213,7 +240,7 @@ def preflight(
     Raises
     ------
     OutputError
-        An empty path, ``out`` and ``rrd`` the same path or one inside the
+        An empty path, two of the paths the same or one inside the
         other, an ``out`` that is a file or holds other entries, an ``rrd``
         that is a directory, symbolic link, FIFO, device or socket, a path
         under a file, a name longer than the filesystem allows, or a place
@@ -222,16 +249,19 @@ def preflight(
     """
     files = tuple(files)
     o = None if out is None else _target("--out", out, follow=True)
-    r = None if rrd is None else _target("--rrd", rrd, follow=False)
-    if o is not None and r is not None:
-        _check_apart(o, r)
+    given = {**(extra or {}), **({} if rrd is None else {"--rrd": rrd})}  # --rrd renamed last
+    singles = {option: _target(option, path, follow=False) for option, path in given.items()}
+    targets = [t for t in (o, *singles.values()) if t is not None]
+    for n, a in enumerate(targets):
+        for b in targets[n + 1 :]:
+            _check_apart(a, b)
     if o is not None:
         _check_out(o, files)
         _check_place(o)
-    if r is not None:
-        _check_rrd(r)
-        _check_place(r)
-    return Outputs(o, r, files)
+    for target in singles.values():
+        _check_file(target)
+        _check_place(target)
+    return Outputs(o, singles, files)
 
 
 # -- the transaction ------------------------------------------------------------------------
@@ -254,23 +284,32 @@ def _fsync_directory(path: Path) -> None:
 
 
 class Outputs:
-    """A command's ``--out`` directory and ``--rrd`` recording, written all or nothing.
+    """A command's ``--out`` directory, ``--rrd`` recording and other files, all or nothing.
 
     Made by :func:`preflight`, which checks the paths.  Inside ``with
-    outputs:``, :meth:`write` writes files into a staged sibling directory
-    and :meth:`stage_rrd` gives the file a recording is written to; both are
-    created on first use.  A block that ends normally commits
-    (:meth:`commit`): the directory, then the recording, are renamed into
+    outputs:``, :meth:`write` writes files into a staged sibling directory,
+    :meth:`stage_rrd` (:meth:`stage`) gives the file a recording (a single
+    file) is written to and :meth:`write_file` writes one; all are created
+    on first use.  A block that ends normally commits (:meth:`commit`): the
+    directory, then the single files, the recording last, are renamed into
     place, an older directory being replaced as a whole.  A block that raises
     anything, ``KeyboardInterrupt`` included, aborts (:meth:`abort`):
     everything staged is removed, along with any parent directory created for
     it, and nothing at the final paths has changed.
     """
 
-    def __init__(self, out: _Target | None, rrd: _Target | None, files: tuple[str, ...] = ()):
-        self._out, self._rrd, self._files = out, rrd, files
+    def __init__(
+        self,
+        out: _Target | None,
+        singles: Mapping[str, _Target] | None = None,
+        files: tuple[str, ...] = (),
+    ):
+        self._out, self._files = out, files
+        self._singles = dict(singles or {})  # option -> target, in commit order
         self._dir: Path | None = None  # the staged directory, .<name>.<random>.part
-        self._part: Path | None = None  # the staged recording
+        self._parts: dict[str, Path] = {}  # option -> its staged file
+        # (option, where its older file was set aside, whether there was one), as placed
+        self._placed_files: list[tuple[str, Path | None, bool]] = []
         self._aside: Path | None = None  # where the older directory goes during the commit
         self._old_moved = self._placed = False
         self._created: list[Path] = []  # parent directories made for staging, outermost first
@@ -284,7 +323,12 @@ class Outputs:
     @property
     def rrd(self) -> Path | None:
         """The recording as given (None without ``--rrd``)."""
-        return None if self._rrd is None else Path(self._rrd.given)
+        return self.path("--rrd")
+
+    def path(self, option: str) -> Path | None:
+        """The single file of ``option`` (``"--rrd"``, ``"--trace"``) as given; None without it."""
+        target = self._singles.get(option)
+        return None if target is None else Path(target.given)
 
     def __enter__(self) -> Outputs:
         return self
@@ -314,22 +358,41 @@ class Outputs:
 
     def stage_rrd(self) -> Path:
         """The file to write the recording to (made, empty, on the first call)."""
+        return self.stage("--rrd")
+
+    def stage(self, option: str) -> Path:
+        """The staged file of the single file ``option`` (made, empty, on the first call)."""
         self._check_open()
-        if self._rrd is None:
-            raise ValueError("these outputs have no --rrd")
-        if self._part is None:
-            self._make_parents(self._rrd)
-            prefix, suffix = self._rrd.staged_name(".part")
+        target = self._singles.get(option)
+        if target is None:
+            raise ValueError(f"these outputs have no {option}")
+        if option not in self._parts:
+            self._make_parents(target)
+            prefix, suffix = target.staged_name(".part")
             try:
-                fd, name = tempfile.mkstemp(
-                    dir=self._rrd.final.parent, prefix=prefix, suffix=suffix
-                )
-                self._part = Path(name)
+                fd, name = tempfile.mkstemp(dir=target.final.parent, prefix=prefix, suffix=suffix)
+                self._parts[option] = Path(name)
                 os.close(fd)
                 os.chmod(name, 0o666 & ~_umask())
             except OSError as exc:
-                raise self._rrd.error(f"cannot create a file beside it: {exc}") from exc
-        return self._part
+                raise target.error(f"cannot create a file beside it: {exc}") from exc
+        return self._parts[option]
+
+    def write_file(self, option: str, write: Writer) -> Path:
+        """Write the single file ``option`` with ``write``, flushed to disk; its path as given.
+
+        An ``OSError`` is an :class:`~agentsim.errors.OutputError` naming the option.
+        """
+        part = self.stage(option)
+        target = self._singles[option]
+        try:
+            with open(part, "wb") as f:
+                write(f)
+                f.flush()
+                os.fsync(f.fileno())
+        except OSError as exc:
+            raise target.error(f"cannot write it: {exc}") from exc
+        return Path(target.given)
 
     def _stage_dir(self) -> Path:
         if self._dir is None:
@@ -389,38 +452,77 @@ class Outputs:
             raise target.error(f"cannot move the new outputs into place: {exc}") from exc
         _fsync_directory(target.final.parent)
 
-    def _move_rrd_in(self) -> None:
-        """Rename the staged recording onto ``--rrd``: the moment the transaction commits."""
-        if self._part is None:
-            return
-        target = self._rrd
-        assert target is not None
-        _check_rrd(target)  # not turned into a link or a FIFO during the run
-        try:
-            os.replace(self._part, target.final)
-        except OSError as exc:
-            raise target.error(f"cannot move the recording into place: {exc}") from exc
-        self._part = None
-        _fsync_directory(target.final.parent)
+    def _move_files_in(self) -> None:
+        """Rename the staged single files into place; the last rename commits the transaction.
+
+        Each but the last sets an older file aside first (:meth:`_undo_files`
+        puts it back); the last, the recording if any, replaces it outright.
+        """
+        staged = [option for option in self._singles if option in self._parts]
+        for n, option in enumerate(staged):
+            target, part = self._singles[option], self._parts[option]
+            _check_file(target)  # not turned into a link or a FIFO during the run
+            noun = _kind(option)[0]
+            aside = None
+            existed = os.path.lexists(target.final)
+            try:
+                if n < len(staged) - 1 and existed:
+                    prefix, suffix = target.staged_name(".old")
+                    fd, name = tempfile.mkstemp(
+                        dir=target.final.parent, prefix=prefix, suffix=suffix
+                    )
+                    os.close(fd)
+                    aside = Path(name)
+                    os.replace(target.final, aside)  # onto the empty placeholder
+                os.replace(part, target.final)
+            except OSError as exc:
+                if aside is not None and not os.path.lexists(target.final):
+                    with contextlib.suppress(OSError):
+                        os.replace(aside, target.final)
+                elif aside is not None:
+                    aside.unlink(missing_ok=True)
+                raise target.error(f"cannot move the {noun} into place: {exc}") from exc
+            del self._parts[option]
+            self._placed_files.append((option, aside, existed))
+            _fsync_directory(target.final.parent)
+
+    def _undo_files(self) -> None:
+        """Put back the older single files set aside; remove new ones that had none (no errors).
+
+        A file that replaced its older one outright (the last) has committed and stays.
+        """
+        for option, aside, existed in reversed(self._placed_files):
+            target = self._singles[option]
+            with contextlib.suppress(OSError):
+                if aside is not None:
+                    os.replace(aside, target.final)
+                elif not existed:
+                    target.final.unlink()
+        self._placed_files.clear()
 
     def commit(self) -> None:
         """Rename everything staged into place; on failure undo it all and raise.
 
         The directory goes first (reversibly: its predecessor is kept aside),
-        then the recording, in one rename; the older directory is deleted
-        last.
+        then the single files (each reversibly but the last, the recording if
+        any, which commits in one rename); the older directory and files are
+        deleted last.
         """
         self._check_open()
         self._state = "committing"
         try:
             self._move_dir_in()
-            self._move_rrd_in()
+            self._move_files_in()
         except BaseException:
             self.abort()
             raise
         self._state = "committed"
         if self._aside is not None:
             shutil.rmtree(self._aside, ignore_errors=True)
+        for _, aside, _ in self._placed_files:
+            if aside is not None:
+                aside.unlink(missing_ok=True)
+        self._placed_files.clear()
         self._created.clear()
 
     def _undo_dir(self) -> None:
@@ -444,11 +546,12 @@ class Outputs:
         """Remove everything staged; leave the final paths as they were before."""
         if self._state in ("committed", "aborted"):
             return
+        self._undo_files()
         self._undo_dir()
         if self._dir is not None:
             shutil.rmtree(self._dir, ignore_errors=True)
-        if self._part is not None:
-            self._part.unlink(missing_ok=True)
+        for part in self._parts.values():
+            part.unlink(missing_ok=True)
         for parent in reversed(self._created):
             with contextlib.suppress(OSError):
                 parent.rmdir()  # only if empty: never anything of the user's

@@ -11,6 +11,10 @@ Delivery writes into :class:`Inboxes`: for every link ``sender -> receiver``,
 the freshest state received so far (largest send iteration) and its send
 iteration.  Before the first message arrives a link holds the sender's
 initial value, as MODEL.md prescribes (``x(t) = p`` for ``t <= 0``).
+
+A :class:`TracedChannel` is a channel that also reports every message to a
+:class:`~agentsim.engines.trace.Tap`; the engine uses it only when the run is
+asked for a trace, so an untraced run's channels are exactly :class:`Channel`.
 """
 
 from __future__ import annotations
@@ -23,8 +27,9 @@ import simpy
 from numpy.typing import ArrayLike
 
 from agentsim.engines.des.scheduler import Delivery
+from agentsim.engines.trace import Tap
 
-__all__ = ["Channel", "Inboxes", "Message"]
+__all__ = ["Channel", "Inboxes", "Message", "TracedChannel"]
 
 #: Send iteration recorded for a link that has received nothing yet.
 NEVER = -1
@@ -234,3 +239,41 @@ class Channel:
         inboxes.sent[slots] = sent
         inboxes.state[slots] = state
         self.delivered += total
+
+
+class TracedChannel(Channel):
+    """A :class:`Channel` that reports every message it is given to ``tap``.
+
+    Each message is recorded as it is sent, with the iteration from which its
+    receivers may use it (``sent + delay``), a message past the horizon
+    included: it is sent, only never delivered (``usable >= horizon``).
+
+    Parameters
+    ----------
+    env, name, latency, delay, inboxes, receivers, horizon
+        As for :class:`Channel`.
+    tap : Tap
+        Where the messages are recorded.
+    """
+
+    def __init__(
+        self,
+        env: simpy.Environment,
+        name: str,
+        latency: float,
+        delay: int,
+        inboxes: Inboxes,
+        receivers: Mapping[int, Sequence[int]],
+        horizon: int | None = None,
+        *,
+        tap: Tap,
+    ):
+        super().__init__(env, name, latency, delay, inboxes, receivers, horizon)
+        self.tap = tap
+        self._routes = {s: tap.route(rs) for s, rs in receivers.items()}
+
+    def send(self, message: Message) -> None:
+        """As :meth:`Channel.send`, then record ``message`` (after its route is checked)."""
+        super().send(message)
+        sender, sent, state = message
+        self.tap.send(self._routes[sender], sender, sent, sent + self.delay, state)

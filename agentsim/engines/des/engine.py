@@ -13,17 +13,24 @@ routes are the term's links, and the inbox layout.
 Delays are capped at the horizon (:func:`~agentsim.engines.base.usable_delays`):
 the history ring keeps ``min(max delay, iterations) + 1`` states, and a channel
 stores no message that would arrive after the last update (it counts it in flight).
+
+With ``trace=True`` the channels are :class:`~agentsim.engines.des.channels.TracedChannel`
+s reporting every message to a :class:`~agentsim.engines.trace.Tap`;
+otherwise nothing of the trace is on the run's path.
 """
 
 from __future__ import annotations
+
+from functools import partial
 
 import numpy as np
 import simpy
 
 from agentsim.engines.base import Recorder, usable_delays
 from agentsim.engines.des.agents import Agent, Rule
-from agentsim.engines.des.channels import Channel, Inboxes
+from agentsim.engines.des.channels import Channel, Inboxes, TracedChannel
 from agentsim.engines.des.scheduler import Scheduler
+from agentsim.engines.trace import Tap
 from agentsim.model import Model
 from agentsim.result import Result
 from agentsim.sinks import Sink
@@ -31,8 +38,11 @@ from agentsim.sinks import Sink
 __all__ = ["run"]
 
 
-def run(model: Model, sink: Sink | None = None) -> Result:
-    """Simulate ``model`` with agent processes and messages; report to ``sink``."""
+def run(model: Model, sink: Sink | None = None, trace: bool = False) -> Result:
+    """Simulate ``model`` with agent processes and messages; report to ``sink``.
+
+    ``trace``: also record every point-to-point message (:attr:`Result.trace`).
+    """
     net = model.network
     env = simpy.Environment()
     recorder = Recorder(model, "des", sink)
@@ -42,8 +52,10 @@ def run(model: Model, sink: Sink | None = None) -> Result:
     update = model.algorithm.update(model, delays)
     inboxes = Inboxes(update.senders(), model.initial)
     horizon = model.iterations
+    tap = Tap(model.dim) if trace else None
+    make = Channel if tap is None else partial(TracedChannel, tap=tap)
     channels = [
-        Channel(env, name, latency, delay, inboxes, update.receivers(name), horizon)
+        make(env, name, latency, delay, inboxes, update.receivers(name), horizon)
         for name, (latency, delay) in update.channels().items()
     ]
     rule = Rule(update, inboxes)
@@ -70,4 +82,5 @@ def run(model: Model, sink: Sink | None = None) -> Result:
     env.run(until=scheduler.process)
     sent = sum(c.sent for c in channels)
     delivered = sum(c.delivered for c in channels)
-    return recorder.result({"sent": sent, "delivered": delivered, "in_flight": sent - delivered})
+    messages = {"sent": sent, "delivered": delivered, "in_flight": sent - delivered}
+    return recorder.result(messages, None if tap is None else tap.trace())

@@ -1,0 +1,140 @@
+"""Collecting a run's message trace (:class:`~agentsim.result.Trace`) on either engine.
+
+- :class:`Tap`: the event engine's channels report every message they carry
+  (:class:`~agentsim.engines.des.channels.TracedChannel`), one call per
+  message sent on a channel; the tap expands each into one row per receiver.
+- :class:`Pattern`: the matrix engine passes no messages, but the algorithm's
+  terms (:class:`~agentsim.algorithms.terms.LinearUpdate`) say which ones the
+  event engine sends: with constant latencies, every iteration the same links,
+  each carrying ``x_j(k)``.  It gives the same rows in the same order.
+
+Only a run asked for a trace makes either; without one the engines' paths are
+unchanged.  Iterations throughout, never seconds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from agentsim.algorithms.terms import LinearUpdate
+from agentsim.result import Trace
+
+__all__ = ["Pattern", "Tap"]
+
+_INITIAL = 1024  # sends a Tap holds before it first grows
+
+
+def _expand(counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(owner, within)``: for each of ``counts.sum()`` rows, its group and its place in it."""
+    owner = np.repeat(np.arange(counts.size), counts)
+    first = np.cumsum(counts) - counts
+    return owner, np.arange(owner.size) - first[owner]
+
+
+class Tap:
+    """Every message as the event engine's channels send it, kept in send order.
+
+    A channel registers each sender's receivers once (:meth:`route`), then
+    reports each message it is given (:meth:`send`); :meth:`trace` expands
+    every send into one row per receiver of its route.
+
+    Parameters
+    ----------
+    dim : int
+        Dimension of the states messages carry.
+    """
+
+    def __init__(self, dim: int):
+        self._routes: list[np.ndarray] = []
+        self._ints = np.empty((_INITIAL, 4), dtype=np.int64)  # route, sender, sent, usable
+        self._values = np.empty((_INITIAL, dim))
+        self._n = 0
+
+    def route(self, receivers: Sequence[int]) -> int:
+        """Register the receivers (in delivery order) of one sender on one channel; its id."""
+        self._routes.append(np.asarray(receivers, dtype=np.int64))
+        return len(self._routes) - 1
+
+    def send(self, route: int, sender: int, sent: int, usable: int, value: np.ndarray) -> None:
+        """Record a message sent at iteration ``sent`` to every receiver of ``route``.
+
+        ``usable``: the iteration from which they may use it; ``value``, shape
+        ``(dim,)``: what it carries, copied here (the sender's row may change).
+        """
+        n = self._n
+        if n == self._ints.shape[0]:
+            self._ints = np.concatenate([self._ints, np.empty_like(self._ints)])
+            self._values = np.concatenate([self._values, np.empty_like(self._values)])
+        self._ints[n] = (route, sender, sent, usable)
+        self._values[n] = value
+        self._n = n + 1
+
+    def trace(self) -> Trace:
+        """The messages recorded so far, one row per receiver."""
+        ints, values = self._ints[: self._n], self._values[: self._n]
+        sizes = np.array([r.size for r in self._routes], dtype=np.int64)
+        receivers = np.concatenate([*self._routes, np.empty(0, dtype=np.int64)])
+        route = ints[:, 0]
+        owner, within = _expand(sizes[route])
+        start = (np.cumsum(sizes) - sizes)[route]
+        return Trace(
+            sender=ints[owner, 1],
+            receiver=receivers[start[owner] + within],
+            sent=ints[owner, 2],
+            usable=ints[owner, 3],
+            value=values[owner],
+        )
+
+
+class Pattern:
+    """The messages a constant-latency run sends, from the algorithm's terms.
+
+    Every iteration ``k``, each sender ``j``, on each of its channels (term
+    order), sends ``x_j(k)`` to each of its receivers there (id order), usable
+    from ``k + d`` with ``d`` the channel's delay: the order and the values of
+    the event engine's sends.
+
+    Parameters
+    ----------
+    update : LinearUpdate
+        The algorithm's terms, with the engine's (capped) delays.
+    iterations : int
+        Iterations sent from: ``0 .. iterations - 1``.
+    dim : int
+        Dimension of the states.
+
+    Attributes
+    ----------
+    sender, receiver, delay : numpy.ndarray of int64, shape (per iteration,)
+        One iteration's messages, in send order; ``delay`` in iterations.
+    """
+
+    def __init__(self, update: LinearUpdate, iterations: int, dim: int):
+        rows: list[tuple[int, int, int, int]] = []
+        for c, (name, (_, delay)) in enumerate(update.channels().items()):
+            for j, receivers in update.receivers(name).items():
+                rows += [(j, c, i, delay) for i in receivers]
+        table = np.array(rows, dtype=np.int64).reshape(-1, 4)
+        table = table[np.lexsort((table[:, 2], table[:, 1], table[:, 0]))]
+        self.sender, self.receiver, self.delay = table[:, 0], table[:, 2], table[:, 3]
+        self.iterations = iterations
+        self._values = np.empty((iterations * self.sender.size, dim))
+
+    def record(self, k: int, x: np.ndarray) -> None:
+        """The messages sent at iteration ``k``, carrying ``x(k)``, shape ``(N, dim)``."""
+        per = self.sender.size
+        self._values[k * per : (k + 1) * per] = x[self.sender]
+
+    def trace(self) -> Trace:
+        """Every message of iterations ``0 .. iterations - 1`` (each :meth:`record` ed first)."""
+        per, k = self.sender.size, self.iterations
+        sent = np.repeat(np.arange(k, dtype=np.int64), per)
+        return Trace(
+            sender=np.tile(self.sender, k),
+            receiver=np.tile(self.receiver, k),
+            sent=sent,
+            usable=sent + np.tile(self.delay, k),
+            value=self._values,
+        )
