@@ -260,3 +260,32 @@ def valid_scenarios(draw) -> dict:
         "initial": {"dim": draw(st.integers(1, 2))},
         "time": {"iterations": 60},
     }
+
+
+#: Scenarios (as data) whose theory takes the sparse paths: symmetric and not, tiny, huge and
+#: disconnected clusters, switching leaders.
+SCALE_CASES = {
+    "geometric": {"clusters": {"count": 6, "size": 30, "graph": "geometric", "radius": 0.4}},
+    "paper": {
+        "clusters": {"count": 4, "size": 12, "graph": "erdos_renyi", "p": 0.4, "weights": "paper"},
+        "leaders": {"graph": "star", "weights": "paper"},  # V not symmetric either: svds
+        "allow_assumption_violations": True,
+    },
+    "mixed": {
+        "clusters": {"count": 4, "sizes": [1, 2, 4, 9], "graph": "ring", "latency": 0.0},
+        "leaders": {"graph": "ring", "latency": 4.0},
+    },
+    "disconnected": {
+        "clusters": {
+            "count": 3,
+            "sizes": [6, 7, 2000],
+            "graph": "edges",
+            "edges": [[0, 1], [2, 3], [0, 4]],  # components {0, 1, 4}, {2, 3}, then isolated
+        },
+        "allow_assumption_violations": True,
+    },
+    "random leaders": {
+        "clusters": {"count": 7, "size": 5, "graph": "ring", "latency": 0.0},
+        "leaders": {"graph": "random", "p": 0.6, "period": 10},
+    },
+}

@@ -56,6 +56,8 @@ SUPPORT = (
     "agentsim.errors",
     "agentsim.analysis",  # the package, which imports none of its modules
     "agentsim.analysis.theory",
+    "agentsim.analysis.spectrum",
+    "agentsim.analysis.blocks",
     "agentsim.analysis.bounds",
     "agentsim.analysis.verdict",
 )

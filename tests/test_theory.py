@@ -20,18 +20,25 @@ import math
 from dataclasses import replace
 from pathlib import Path
 
-import networkx as nx
 import numpy as np
 import pytest
-from conftest import ATOL, bipartite_followers, explicit, tight_followers, valid_scenarios
+from conftest import (
+    ATOL,
+    SCALE_CASES,
+    bipartite_followers,
+    explicit,
+    tight_followers,
+    valid_scenarios,
+)
 from conftest import theory_model as model_of
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from agentsim import build_model, load_scenario, simulate
+from agentsim.analysis import blocks as B
+from agentsim.analysis import spectrum as S
 from agentsim.analysis import theory as T
 from agentsim.cli import main
-from agentsim.network.weights import metropolis_weights, paper_weights
 
 ROOT = Path(__file__).resolve().parent.parent
 SMALL = ROOT / "scenarios" / "paper_small.toml"
@@ -40,31 +47,6 @@ GOLDEN = (1 + math.sqrt(5)) / 6  # sigma_2 of the Metropolis ring of 5: 1/3 + 2/
 
 
 # ---- the quantities, by hand -------------------------------------------------------------
-
-
-@pytest.mark.parametrize(
-    ("matrix", "expected"),
-    [
-        (metropolis_weights(nx.path_graph(3)), 2 / 3),  # eigenvalues 1, 2/3, 0
-        (metropolis_weights(nx.complete_graph(4)), 0.0),  # J / 4
-        (metropolis_weights(nx.cycle_graph(6)), 2 / 3),  # 1/3 + 2/3 cos(2 pi k / 6)
-        (metropolis_weights(nx.cycle_graph(5)), GOLDEN),
-        (metropolis_weights(nx.cycle_graph(4)), 1 / 3),  # 1, 1/3, 1/3, -1/3
-        (paper_weights(nx.cycle_graph(4)), 1 / 3),  # regular: the same matrix
-        (metropolis_weights(nx.star_graph(3)), 3 / 4),  # leaves' differences: 3/4
-        (metropolis_weights(nx.path_graph(2)), 0.0),
-        (np.ones((1, 1)), 0.0),
-        (np.zeros((0, 0)), 0.0),
-    ],
-)
-def test_second_singular_value_by_hand(matrix, expected):
-    assert T.second_singular_value(matrix) == pytest.approx(expected, abs=1e-12)
-
-
-def test_second_singular_value_takes_the_largest_magnitude_not_the_second_eigenvalue():
-    # Eigenvalues 1 and -0.8: the proof needs |-0.8|, the norm of V on the complement of 1,
-    # not "the second largest eigenvalue" (-0.8) the paper's text names.
-    assert T.second_singular_value(np.array([[0.1, 0.9], [0.9, 0.1]])) == pytest.approx(0.8)
 
 
 def test_beta_max_by_hand_and_at_its_limits():
@@ -321,3 +303,46 @@ def test_describe_summarises_many_clusters_in_one_short_line():
     mixed = {"count": 9, "sizes": [2, 4, 4, 4, 4, 4, 4, 4, 4], "graph": "path", "latency": 0.0}
     line = T.describe(T.analyse(model_of({"clusters": mixed})))[0]
     assert line.startswith("sigma_a    0 to 0.6667 over 9 clusters:")
+
+
+# ---- at scale: analyse on the sparse path ------------------------------------------------
+
+AGREE = 1e-9
+
+
+@pytest.mark.parametrize("case", SCALE_CASES)
+def test_analyse_on_the_sparse_path_agrees_with_the_dense_one(monkeypatch, case):
+    m = model_of(SCALE_CASES[case])
+    dense = T.analyse(m, dense_limit=10**6)
+    monkeypatch.setattr(B, "CHUNK_ENTRIES", 1)
+    sparse = T.analyse(m, dense_limit=0)
+    assert sparse.sigma == pytest.approx(dense.sigma, abs=AGREE)
+    assert sparse.delta_c == pytest.approx(dense.delta_c, abs=AGREE)
+    assert replace(sparse, sigma=dense.sigma, delta_c=dense.delta_c) == replace(
+        dense, beta_max=sparse.beta_max, eta=sparse.eta
+    )
+
+
+def test_the_cases_exercise_every_cluster_problem():
+    mixed = T.analyse(model_of(SCALE_CASES["mixed"])).lemma1
+    assert mixed == ("cluster 0 has no followers", None, None, None)
+    cut = T.analyse(model_of(SCALE_CASES["disconnected"])).lemma1
+    assert all("not connected" in r for r in cut)
+    assert len(model_of(SCALE_CASES["disconnected"]).network.followers(2)) > S.DENSE_LIMIT
+    assert "not symmetric" in T.analyse(model_of(SCALE_CASES["paper"])).lemma1[0]
+
+
+@pytest.mark.benchmark
+def test_benchmark_theory_of_a_million_agents():
+    """``agentsim check`` at 1,000,000 agents (12,500 clusters of 80, a leader ring of
+    12,500): the theory's part was ~10 minutes with dense SVDs; the issue asks <= 10 s."""
+    import time
+
+    model = build_model(load_scenario(LARGE, ["clusters.count=12500"]))
+    start = time.perf_counter()
+    th = T.analyse(model)
+    elapsed = time.perf_counter() - start
+    print(f"theory.analyse: {elapsed:.2f} s")
+    n = 12_500
+    assert th.delta_c == pytest.approx(1 / 3 + 2 / 3 * math.cos(2 * math.pi / n), abs=1e-12)
+    assert elapsed <= 10.0

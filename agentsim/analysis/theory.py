@@ -60,13 +60,14 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 
+from agentsim.analysis.blocks import cluster_blocks
+from agentsim.analysis.spectrum import DENSE_LIMIT, second_singular_value
 from agentsim.delays import iterations_text
 from agentsim.model import Model
 from agentsim.network.weights import weight_problems
 
 __all__ = [
     "SEPARATION",
-    "SINGULAR_TOLERANCE",
     "Theory",
     "analyse",
     "beta_max",
@@ -78,13 +79,9 @@ __all__ = [
     "lemma2_warning",
     "matrix_norm",
     "other_algorithm",
-    "second_singular_value",
     "spread",
 ]
 
-#: Singular values at most this are 0: ``V = J/r`` has ``sigma_2 = 0`` exactly, but
-#: rounding gives ~1e-16, and ``1 - delta^(1/tau)`` would turn that into ``beta_max ~ 0.97``.
-SINGULAR_TOLERANCE = 1e-12
 #: ``gamma >> beta`` in the sense of Remark 1 is read as ``gamma / beta >=`` this (an order of
 #: magnitude); the paper gives no number.  Theorem 1 leaves ``beta / gamma`` of the initial spread.
 SEPARATION = 10.0
@@ -94,23 +91,6 @@ SLACK = 1e-9
 NA = "not applicable: "
 
 
-def second_singular_value(m: np.ndarray) -> float:
-    """Second largest singular value of a square matrix; 0 for size <= 1 or below the tolerance.
-
-    >>> from agentsim.network.weights import metropolis_weights
-    >>> round(second_singular_value(metropolis_weights(nx.path_graph(3))), 12)
-    0.666666666667
-    >>> second_singular_value(np.full((3, 3), 1 / 3)), second_singular_value(np.ones((1, 1)))
-    (0.0, 0.0)
-    """
-    m = np.asarray(m, dtype=float)
-    if m.shape[0] <= 1:
-        return 0.0
-    s = float(np.linalg.svd(m, compute_uv=False)[1])
-    return 0.0 if s <= SINGULAR_TOLERANCE else s
-
-
-#: Entries above this are scaled before squaring or decomposing (their squares overflow).
 HUGE = 1e150
 
 
@@ -346,15 +326,17 @@ def condition_text(beta: float, tau: int, rate: float | None, bmax: float, holds
     return f"beta = {beta:g} {verb} Lemma 2's condition {need}"
 
 
-def _cluster_problem(model: Model, a: int) -> str | None:
-    """Why Lemmas 1 and 3 do not apply to cluster ``a`` (None when they do)."""
+def _cluster_problem(model: Model, a: int, connected: bool, problems: list[str]) -> str | None:
+    """Why Lemmas 1 and 3 do not apply to cluster ``a`` (None when they do).
+
+    ``connected`` and ``problems`` (its ``W_a``'s) come from
+    :func:`~agentsim.analysis.blocks.cluster_blocks`.
+    """
     net = model.network
     if net.sizes[a] == 1:
         return f"cluster {a} has no followers"
-    g = net.follower_graph(a)
-    if g.number_of_nodes() >= 2 and not nx.is_connected(g):
+    if not connected:
         return f"cluster {a}: follower graph not connected (Assumption 1)"
-    problems = weight_problems(net.follower_weight(a))
     if problems:
         return f"cluster {a}: W_a {problems[0]} (Assumption 1)"
     if model.cluster_delay[a] > 0:
@@ -419,11 +401,12 @@ def _not_algorithm1(model: Model, reason: str) -> Theory:
     )
 
 
-def analyse(model: Model) -> Theory:
+def analyse(model: Model, dense_limit: int = DENSE_LIMIT) -> Theory:
     """Compute Section III's quantities for ``model`` and which results apply to it.
 
     For another algorithm than Algorithm 1 (``flat``) nothing applies: every
-    result's reason says so, and :attr:`Theory.reason` too.
+    result's reason says so, and :attr:`Theory.reason` too.  ``dense_limit`` is
+    :func:`second_singular_value`'s, for every ``W_a`` and ``V``.
     """
     reason = other_algorithm(model)
     if reason is not None:
@@ -431,7 +414,7 @@ def analyse(model: Model) -> Theory:
     net = model.network
     used = np.unique(net.schedule.at)
     delta = max(
-        (second_singular_value(net.leader_matrices[p].toarray()) for p in used), default=0.0
+        (second_singular_value(net.leader_matrices[p], dense_limit) for p in used), default=0.0
     )
     tau = model.leader_delay
     rate = eta(model.beta, delta, tau)
@@ -449,6 +432,10 @@ def analyse(model: Model) -> Theory:
         lags.append(_vector_norm(lag))
 
     leader_problem = _leader_problem(model, used)
+    sigma, problems = [], []
+    for a, (w, connected, bad) in enumerate(cluster_blocks(net, dense_limit)):
+        sigma.append(second_singular_value(w, dense_limit))
+        problems.append(_cluster_problem(model, a, connected, bad))
     lemma2 = leader_problem
     if lemma2 is None and model.leader_self_delay != model.leader_delay:
         lemma2 = (
@@ -457,7 +444,7 @@ def analyse(model: Model) -> Theory:
         )
     if lemma2 is None and not holds:
         lemma2 = f"{condition_text(model.beta, tau, rate, bmax, holds)}, delta_C = {delta:.4g}"
-    lemma1 = tuple(_cluster_problem(model, a) for a in range(net.n_clusters))
+    lemma1 = tuple(problems)
     lemma3 = tuple(
         p or (f"cluster {a}: {leader_problem}" if leader_problem else None)
         for a, p in enumerate(lemma1)
@@ -469,7 +456,7 @@ def analyse(model: Model) -> Theory:
         beta=model.beta,
         tau=tau,
         followers=followers,
-        sigma=tuple(second_singular_value(net.follower_weight(a)) for a in range(net.n_clusters)),
+        sigma=tuple(sigma),
         delta_c=delta,
         graphs_used=len(used),
         beta_max=bmax,

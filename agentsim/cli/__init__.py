@@ -78,7 +78,7 @@ def describe(scenario: Scenario, model: Model) -> list[str]:
     net = model.network
     c, lead = scenario.clusters, scenario.leaders
     sizes = per_cluster(net.sizes)
-    edges = per_cluster([g.number_of_edges() for g in net.follower_graphs])
+    edges = per_cluster([len(e) for e in net.edges])  # each G_a edge once, no graph built
     pairs = [
         f"{lat:g} s -> {iterations_text(d)}"
         for lat, d in zip(model.cluster_latency, model.cluster_delay, strict=True)

@@ -24,6 +24,8 @@ import warnings
 from collections import Counter
 from dataclasses import dataclass
 
+from agentsim.analysis.blocks import CHUNK_ENTRIES
+from agentsim.analysis.spectrum import DENSE_LIMIT
 from agentsim.config.scenario import Scenario
 from agentsim.delays import delay_iterations
 from agentsim.delays import iterations_text as _count
@@ -298,7 +300,12 @@ def _common_parts(s: Scenario, z: _Sizes) -> list[Part]:
 
 
 def _theory_part(s: Scenario, z: _Sizes) -> Part:
-    """The dense ``W_a`` and ``V`` the theory takes singular values of (and a copy each)."""
+    """The dense ``W_a`` and ``V`` the theory takes singular values of (and a copy each).
+
+    Only matrices up to :data:`~agentsim.analysis.spectrum.DENSE_LIMIT` rows are
+    dense; larger ones stay sparse (counted with the network), and the clusters'
+    blocks are built a chunk of :data:`~agentsim.analysis.blocks.CHUNK_ENTRIES` at a time.
+    """
     followers = max(s.clusters.sizes) - 1
     if followers >= z.r:
         key, value = _largest_cluster_key(s)
@@ -306,8 +313,10 @@ def _theory_part(s: Scenario, z: _Sizes) -> Part:
     else:
         key, value = "clusters.count", z.r
         what = f"dense V of {_count(z.r)} x {_count(z.r)} weights"
-    side = max(followers, z.r)
-    return Part("theory", 2 * side * side * FLOAT, what, key, value, f"lower {key}")
+    side = min(max(followers, z.r), DENSE_LIMIT)
+    blocks = sum(min(n - 1, DENSE_LIMIT) ** 2 for n in s.clusters.sizes)
+    need = (2 * side * side + min(blocks, CHUNK_ENTRIES)) * FLOAT
+    return Part("theory", need, what, key, value, f"lower {key}")
 
 
 def _network_parts(s: Scenario, z: _Sizes, agent_bytes: int, edge_bytes: int) -> list[Part]:
