@@ -15,7 +15,9 @@ from dataclasses import dataclass
 from fractions import Fraction
 from typing import TypeVar
 
-__all__ = ["Delays", "delay_iterations", "iterations_text"]
+import numpy as np
+
+__all__ = ["Delays", "delay_iterations", "delays_capped", "iterations_text"]
 
 #: Relative tolerance within which ``latency / dt`` counts as a whole number.
 EXACT = 1e-9
@@ -52,6 +54,23 @@ def _ceil_unless_whole(ratio: _Ratio, exact: _Ratio) -> int:
     if abs(ratio - whole) <= exact * max(1, whole):
         return int(whole)
     return math.ceil(ratio)
+
+
+def delays_capped(latency: np.ndarray, dt: float, cap: int) -> np.ndarray:
+    """:func:`delay_iterations` of every latency (seconds, finite, >= 0), capped at ``cap``.
+
+    Elementwise, int64; the same whole-number rule, so a latency array gives
+    exactly the delays the scalar function gives, up to the cap.
+
+    >>> delays_capped(np.array([10.0, 0.3 / 0.1, 2.5, 1e308]), 1.0, 50).tolist()
+    [10, 3, 3, 50]
+    """
+    with np.errstate(over="ignore"):
+        ratio = np.minimum(np.asarray(latency, dtype=float) / dt, float(cap) + 1.0)
+    whole = np.rint(ratio)
+    exact = np.abs(ratio - whole) <= EXACT * np.maximum(1.0, whole)
+    out = np.where(exact, whole, np.ceil(ratio))
+    return np.minimum(out, cap).astype(np.int64)
 
 
 def iterations_text(n: int) -> str:

@@ -13,10 +13,14 @@ from functools import cached_property
 import numpy as np
 
 from agentsim.algorithms import Algorithm, TwoTimeScale
+from agentsim.channels.spec import Fault, Medium
 from agentsim.delays import delay_iterations
 from agentsim.network import Network
 
-__all__ = ["Model"]
+__all__ = ["HISTORIES", "Model"]
+
+#: ``[initial] history``: what a delayed term reads before ``t = 0`` (MODEL.md).
+HISTORIES = ("initial", "zero")
 
 
 @dataclass(frozen=True)
@@ -27,7 +31,7 @@ class Model:
     ----------
     network : Network
     initial : numpy.ndarray, shape (N, dim)
-        ``x(0)``, also the value of every ``x(t)`` for ``t <= 0``.
+        ``x(0)``; with ``history = "initial"`` also every ``x(t)`` for ``t < 0``.
     dt : float
         Seconds per iteration.
     iterations : int
@@ -46,6 +50,20 @@ class Model:
         The trajectory keeps ``x(k)`` for every ``record_every``-th ``k`` and the last.
     violations : tuple of str
         Assumption violations the scenario allowed (empty for a clean network).
+    history : str
+        What a delayed term reads for ``t < 0``: ``"initial"`` (``x(t) = p``, the
+        proof of Lemma 3) or ``"zero"`` (``x(t) = 0``).
+    cluster_media : tuple of Medium
+        What each cluster's channel does (:mod:`agentsim.channels.spec`); empty:
+        the constant latencies :attr:`cluster_latency`.  With media,
+        :attr:`cluster_latency` holds their nominal latencies.
+    leader_medium : Medium or None
+        The leaders' channel; None: the constant :attr:`leader_latency`.
+    faults : tuple of AgentFault or LinkFault
+        Outages, seconds.
+    channel_seed : numpy.random.SeedSequence or None
+        The seed of the channel stream (spawned beside the network's and the
+        initial values'); each run draws from a fresh generator of it.
     """
 
     network: Network
@@ -58,6 +76,27 @@ class Model:
     tolerance: float
     violations: tuple[str, ...] = ()
     record_every: int = 1
+    history: str = "initial"
+    cluster_media: tuple[Medium, ...] = ()
+    leader_medium: Medium | None = None
+    faults: tuple[Fault, ...] = ()
+    channel_seed: np.random.SeedSequence | None = None
+
+    @property
+    def media(self) -> tuple[tuple[Medium, ...], Medium]:
+        """Each cluster's medium and the leaders', constant ones from the latencies if unset."""
+        clusters = self.cluster_media or tuple(Medium.constant(L) for L in self.cluster_latency)
+        return clusters, self.leader_medium or Medium.constant(self.leader_latency)
+
+    @property
+    def ideal_channels(self) -> bool:
+        """Whether every channel is the paper's (constant latency, no loss, exact) and nothing fails.
+
+        Then both engines run as before this option existed; otherwise they
+        simulate every link (:mod:`agentsim.channels.stream`).
+        """
+        clusters, leaders = self.media
+        return not self.faults and leaders.ideal and all(m.ideal for m in clusters)
 
     @property
     def dim(self) -> int:

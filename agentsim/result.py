@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from agentsim.analysis.metrics import Measures
+from agentsim.channels.report import ChannelReport
 from agentsim.model import Model
 
 __all__ = ["LOST", "Result", "Trace"]
@@ -110,6 +111,9 @@ class Result:
         end; empty for the matrix engine, which passes no messages.
     trace : Trace or None
         Every point-to-point message, when the run was asked for it; else None.
+    channels : tuple of ChannelReport
+        What happened on each channel (:mod:`agentsim.channels.report`), the
+        same from both engines.
     """
 
     model: Model
@@ -120,6 +124,7 @@ class Result:
     wall_seconds: float
     messages: dict[str, int] = field(default_factory=dict)
     trace: Trace | None = None
+    channels: tuple[ChannelReport, ...] = ()
 
     @property
     def t(self) -> np.ndarray:

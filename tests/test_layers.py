@@ -31,6 +31,7 @@ CORE = (
     "agentsim.delays",
     "agentsim.engines",  # base, matrix, and des/: its scheduler, channels and agents
     "agentsim.algorithms",
+    "agentsim.channels",  # what a channel does to messages, the stream both engines draw
     "agentsim.analysis.metrics",  # the measures the engines record
     "agentsim.result",
     "agentsim.sinks",

@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from agentsim.algorithms.terms import LinearUpdate, MessageTerm, ModelView, SelfTerm, sparse
-from agentsim.algorithms.two_time_scale import channel_name, cluster_channels
+from agentsim.algorithms.two_time_scale import cluster_channels
 from agentsim.network.weights import edge_weights
 
 if TYPE_CHECKING:
@@ -60,7 +60,7 @@ class Flat:
         net = model.network
         n, alpha = net.n_agents, self.alpha
         groups = cluster_channels(model)
-        mixes: dict[str, list] = {name: [] for name in ("leaders", *map(channel_name, groups))}
+        mixes: dict[str, list] = {name: [] for name in ("leaders", *groups)}
         selves = []
         lead = np.zeros(n, dtype=bool)
         lead[net.leaders] = True
@@ -70,22 +70,25 @@ class Flat:
             i, j, w = u.row[off], u.col[off], alpha * u.data[off]
             between = lead[i] & lead[j]
             mixes["leaders"].append(sparse(i[between], j[between], w[between], n))
-            for latency, clusters in groups.items():
+            for name, (_, clusters) in groups.items():
                 inside = ~between & np.isin(net.cluster[i], clusters)
-                mixes[channel_name(latency)].append(sparse(i[inside], j[inside], w[inside], n))
+                mixes[name].append(sparse(i[inside], j[inside], w[inside], n))
             selves.append(1.0 - np.bincount(i, weights=w, minlength=n))
         at = net.schedule.at
         messages = [
             MessageTerm(
-                channel_name(latency),
-                latency,
+                name,
+                medium.latency.nominal,
                 delays.cluster[clusters[0]],
-                tuple(mixes[channel_name(latency)]),
+                tuple(mixes[name]),
                 at,
+                medium=medium,
             )
-            for latency, clusters in groups.items()
+            for name, (medium, clusters) in groups.items()
         ]
+        leaders = tuple(mixes["leaders"])
+        medium = model.media[1]
         messages.append(
-            MessageTerm("leaders", model.leader_latency, delays.leader, tuple(mixes["leaders"]), at)
+            MessageTerm("leaders", model.leader_latency, delays.leader, leaders, at, medium=medium)
         )
         return LinearUpdate(n, tuple(messages), (SelfTerm(0, tuple(selves), at),))

@@ -28,6 +28,7 @@ import numpy as np
 import scipy.sparse as sp
 
 if TYPE_CHECKING:
+    from agentsim.channels.spec import Medium
     from agentsim.network import Network
 
 __all__ = [
@@ -54,6 +55,8 @@ class ModelView(Protocol):
     def cluster_latency(self) -> tuple[float, ...]: ...
     @property
     def leader_latency(self) -> float: ...
+    @property
+    def media(self) -> tuple[tuple[Medium, ...], Medium]: ...
 
 
 # A term's matrix: a message term's CSR array, or a self term's diagonal.
@@ -98,6 +101,10 @@ class MessageTerm:
         even a zero weight, is a link ``j -> i`` that carries messages.
     at : numpy.ndarray of int, shape (iterations,), or None
         Which matrix iteration ``k`` uses; None: always ``matrices[0]``.
+    medium : Medium or None
+        What the channel does to messages (:mod:`agentsim.channels.spec`);
+        None: the constant ``latency``.  ``latency`` and ``delay`` are then
+        its nominal ones, which the delayed self term uses.
     """
 
     channel: str
@@ -105,6 +112,7 @@ class MessageTerm:
     delay: int
     matrices: tuple[sp.csr_array, ...]
     at: np.ndarray | None = None
+    medium: Medium | None = None
 
     def __post_init__(self) -> None:
         for m in self.matrices:

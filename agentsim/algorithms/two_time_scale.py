@@ -21,6 +21,7 @@ from agentsim.algorithms.terms import LinearUpdate, MessageTerm, ModelView, Self
 from agentsim.errors import toml_value
 
 if TYPE_CHECKING:
+    from agentsim.channels.spec import Medium
     from agentsim.delays import Delays
 
 __all__ = ["SELF_TERMS", "TwoTimeScale", "cluster_channels"]
@@ -28,11 +29,23 @@ __all__ = ["SELF_TERMS", "TwoTimeScale", "cluster_channels"]
 SELF_TERMS = ("delayed", "fresh")
 
 
-def cluster_channels(model: ModelView) -> dict[float, list[int]]:
-    """The clusters of each distinct ``tau_a`` (seconds): they share one channel."""
-    out: dict[float, list[int]] = {}
-    for a, latency in enumerate(model.cluster_latency):
-        out.setdefault(latency, []).append(a)
+def cluster_channels(model: ModelView) -> dict[str, tuple[Medium, list[int]]]:
+    """The intra-cluster channels: ``{name: (medium, clusters)}``, clusters of one medium sharing one.
+
+    A channel is named for its (nominal) latency, ``"clusters at 2 s"``; two
+    media of the same nominal latency (say, one lossy) get ``#2``, ``#3`` after it.
+    """
+    groups: dict[Medium, list[int]] = {}
+    for a, medium in enumerate(model.media[0]):
+        groups.setdefault(medium, []).append(a)
+    out: dict[str, tuple[Medium, list[int]]] = {}
+    for medium, clusters in groups.items():
+        name = channel_name(medium.latency.nominal)
+        n = 1
+        while name in out:
+            n += 1
+            name = f"{channel_name(medium.latency.nominal)} #{n}"
+        out[name] = (medium, clusters)
     return out
 
 
@@ -88,7 +101,7 @@ class TwoTimeScale:
         off = w.row != w.col
         leader_of = net.leaders[net.cluster]
         messages, selves = [], []
-        for latency, clusters in cluster_channels(model).items():
+        for name, (medium, clusters) in cluster_channels(model).items():
             every = len(clusters) == net.n_clusters
             rows = off if every else np.isin(net.cluster[w.row], clusters) & off
             ids = np.concatenate([net.followers(a) for a in clusters]).astype(np.int64)
@@ -99,7 +112,8 @@ class TwoTimeScale:
                 n,
             )
             delay = delays.cluster[clusters[0]]
-            messages.append(MessageTerm(channel_name(latency), latency, delay, (m,)))
+            latency = medium.latency.nominal
+            messages.append(MessageTerm(name, latency, delay, (m,), medium=medium))
         follower = (1.0 - gamma) * weights.diagonal()
         follower[net.leaders] = 0.0
         own = np.asarray(delays.cluster_self)[net.cluster]
@@ -121,6 +135,7 @@ class TwoTimeScale:
             d[leaders] = beta * v.diagonal()
             diagonals.append(d)
         selves.append(SelfTerm(delays.leader_self, tuple(diagonals), at))
-        latency = model.leader_latency
-        messages.append(MessageTerm("leaders", latency, delays.leader, tuple(mixes), at))
+        latency, medium = model.leader_latency, model.media[1]
+        term = MessageTerm("leaders", latency, delays.leader, tuple(mixes), at, medium=medium)
+        messages.append(term)
         return LinearUpdate(n, tuple(messages), tuple(selves))

@@ -9,14 +9,20 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import scipy.sparse as sp
 
+from agentsim.algorithms.terms import LinearUpdate
 from agentsim.analysis.metrics import Measures
+from agentsim.channels.report import ChannelReport
+from agentsim.channels.spec import Medium
+from agentsim.channels.stream import Stream
 from agentsim.delays import Delays
+from agentsim.engines.inbox import Inboxes
 from agentsim.model import Model
 from agentsim.result import Result, Trace
 from agentsim.sinks import Sink
 
-__all__ = ["Recorder", "Result", "usable_delays"]
+__all__ = ["Recorder", "Result", "before_start", "history_ring", "link_stream", "usable_delays"]
 
 
 def usable_delays(model: Model) -> Delays:
@@ -27,6 +33,47 @@ def usable_delays(model: Model) -> Delays:
         cluster_self=tuple(min(s, cap) for s in model.cluster_self_delay),
         leader=min(model.leader_delay, cap),
         leader_self=min(model.leader_self_delay, cap),
+    )
+
+
+def before_start(model: Model) -> np.ndarray:
+    """What a delayed term reads for ``t < 0``, shape ``(N, dim)``: ``x(0)``, or zeros with
+    ``history = "zero"`` (MODEL.md, "Time, latency and the discrete iteration model")."""
+    if model.history == "zero":
+        return np.zeros_like(model.initial, dtype=float)
+    return model.initial.astype(float)
+
+
+def history_ring(model: Model, ring: int) -> np.ndarray:
+    """A ring of ``ring`` states ``(ring, N, dim)``: row 0 is ``x(0)``, every other row
+    :func:`before_start` (rows ``k % ring`` not yet written stand for ``t < 0``)."""
+    out = np.empty((ring, *model.initial.shape))
+    out[:] = before_start(model)
+    out[0] = model.initial
+    return out
+
+
+def link_stream(model: Model, update: LinearUpdate, inboxes: Inboxes) -> Stream:
+    """The channel stream over every link of ``update``, in ``inboxes``' slot order."""
+    names = list(update.channels())
+    channel = np.zeros(inboxes.sender.size, dtype=np.int64)
+    media: dict[str, Medium] = {}
+    for term in update.messages:
+        links = sp.coo_array(term.pattern())
+        channel[inboxes.slots(links.row, links.col)] = names.index(term.channel)
+        media.setdefault(term.channel, term.medium or Medium.constant(term.latency))
+    receiver = np.repeat(np.arange(inboxes.n_agents), np.diff(inboxes.offsets))
+    return Stream(
+        inboxes.sender,
+        receiver,
+        channel,
+        names,
+        [media[name] for name in names],
+        model.faults,
+        model.dt,
+        model.iterations,
+        model.dim,
+        model.channel_seed,
     )
 
 
@@ -52,8 +99,13 @@ class Recorder:
             self.x[row] = x
         self.sink.iteration(k, x, self.measures.record(k, x))
 
-    def result(self, messages: dict[str, int] | None = None, trace: Trace | None = None) -> Result:
-        """The finished run, with its message counts and trace if any; reports it to the sink."""
+    def result(
+        self,
+        messages: dict[str, int] | None = None,
+        trace: Trace | None = None,
+        channels: tuple[ChannelReport, ...] = (),
+    ) -> Result:
+        """The finished run, with its message counts, trace and channel reports; to the sink."""
         self.x.setflags(write=False)
         result = Result(
             self.model,
@@ -64,6 +116,7 @@ class Recorder:
             time.perf_counter() - self._started,
             dict(messages or {}),
             trace,
+            channels,
         )
         self.sink.finish(result)
         return result

@@ -21,7 +21,7 @@ import numpy as np
 from agentsim.algorithms.terms import LinearUpdate
 from agentsim.result import Trace
 
-__all__ = ["Pattern", "Tap"]
+__all__ = ["Chunks", "Pattern", "Tap"]
 
 _INITIAL = 1024  # sends a Tap holds before it first grows
 
@@ -137,4 +137,48 @@ class Pattern:
             sent=sent,
             usable=sent + np.tile(self.delay, k),
             value=self._values,
+        )
+
+
+class Chunks:
+    """Messages as a run over drawn channels sends them, in any order of chunks.
+
+    Both engines add what each iteration sends (the event engine channel by
+    channel, the matrix engine all at once); :meth:`trace` sorts the rows
+    into the order of a constant-latency trace, by sent iteration, sender,
+    channel and receiver, so both give the same trace.
+
+    Parameters
+    ----------
+    channel : numpy.ndarray of int, shape (links,)
+        Each link's channel index (the order within a sender).
+    sender, receiver : numpy.ndarray of int, shape (links,)
+    dim : int
+    """
+
+    def __init__(self, channel: np.ndarray, sender: np.ndarray, receiver: np.ndarray, dim: int):
+        self.channel, self.sender, self.receiver, self.dim = channel, sender, receiver, dim
+        self._parts: list[tuple[np.ndarray, int, np.ndarray, np.ndarray]] = []
+
+    def add(self, slots: np.ndarray, sent: int, usable: np.ndarray, values: np.ndarray) -> None:
+        """Messages on ``slots`` sent at ``sent``: their ``usable`` and carried ``values``."""
+        self._parts.append((slots, sent, np.array(usable), np.array(values, dtype=float)))
+
+    def trace(self) -> Trace:
+        """Every message added, one row each, sorted (see the class docstring)."""
+        if self._parts:
+            slots = np.concatenate([p[0] for p in self._parts]).astype(np.int64)
+            sent = np.concatenate([np.full(p[0].size, p[1], dtype=np.int64) for p in self._parts])
+            usable = np.concatenate([p[2] for p in self._parts]).astype(np.int64)
+            values = np.concatenate([p[3] for p in self._parts]).reshape(-1, self.dim)
+        else:
+            slots = sent = usable = np.empty(0, dtype=np.int64)
+            values = np.empty((0, self.dim))
+        order = np.lexsort((self.receiver[slots], self.channel[slots], self.sender[slots], sent))
+        return Trace(
+            sender=self.sender[slots][order].astype(np.int64),
+            receiver=self.receiver[slots][order].astype(np.int64),
+            sent=sent[order],
+            usable=usable[order],
+            value=values[order],
         )

@@ -27,13 +27,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-import scipy.sparse as sp
 
-from agentsim.algorithms.terms import LinearUpdate, Rows, same_schedule, sparse
-from agentsim.engines.des.channels import Channel, Inboxes, Message
+from agentsim.engines.des.channels import Channel, Message
 from agentsim.engines.des.scheduler import Scheduler
+from agentsim.engines.inbox import Rule  # re-exported: it was defined here
 
-__all__ = ["Agent", "Rule"]
+__all__ = ["Agent", "FaultyAgent", "Rule"]
 
 
 class Agent:
@@ -85,61 +84,45 @@ class Agent:
                 channel.send(message)
 
 
-class Rule:
-    """The algorithm's update for every agent at once, from its inbox and its own history.
-
-    Each message term of ``update`` becomes a matrix over the inbox slots
-    (coefficient ``M[i, j]`` on the slot of the link ``j -> i``), each self term
-    a diagonal over the history ring; terms with the same schedule (and, for
-    self terms, the same delay) are summed into one product.
+class FaultyAgent(Agent):
+    """An :class:`Agent` with outages: it sends nothing at the iterations ``[first, stop)``
+    of each (MODEL.md, ``[[faults]]``); the engine freezes its state there.
 
     Parameters
     ----------
-    update : LinearUpdate
-        The algorithm's terms (:mod:`agentsim.algorithms.terms`).
-    inboxes : Inboxes
-        Laid out for ``update.senders()``; the channels deliver into it.
+    ident, role, scheduler, history, channels
+        As for :class:`Agent`.
+    outages : sequence of (int, int)
+        Iteration intervals ``[first, stop)``.
     """
 
-    def __init__(self, update: LinearUpdate, inboxes: Inboxes):
-        self.inboxes = inboxes
-        n, slots = update.n_agents, inboxes.sender.size
-        heard: list[tuple[np.ndarray | None, list]] = []
-        for message in update.messages:
-            matrices = []
-            for m in message.matrices:
-                c = sp.coo_array(m)
-                at_slot = inboxes.slots(c.row, c.col)
-                matrices.append(sparse(c.row, at_slot, c.data, n, slots))
-            _join(heard, message.at, matrices)
-        own: dict[int, list[tuple[np.ndarray | None, list]]] = {}
-        for term in update.selves:
-            _join(own.setdefault(term.delay, []), term.at, list(term.diagonals))
-        self.heard = [Rows(m, at) for at, m in heard]
-        self.own = [(d, Rows(m, at)) for d, group in own.items() for at, m in group]
+    __slots__ = ("outages",)
 
-    def update(self, k: int, history: np.ndarray) -> np.ndarray:
-        """``x(k+1)`` of every agent, shape ``(N, dim)``; reads, never writes, ``history``."""
+    def __init__(
+        self,
+        ident: int,
+        role: str,
+        scheduler: Scheduler,
+        history: np.ndarray,
+        channels: Sequence[Channel],
+        outages: Sequence[tuple[int, int]],
+    ):
+        self.outages = tuple(outages)
+        super().__init__(ident, role, scheduler, history, channels)
+
+    def _run(self):
+        scheduler, ident, channels, outages = (
+            self.scheduler,
+            self.ident,
+            self.channels,
+            self.outages,
+        )
+        history = self.history
         ring = history.shape[0]
-        state = self.inboxes.state
-        new = None
-        for product in self.heard:
-            if product.full and new is None:
-                new = product.value(k, state)
-            else:
-                new = np.zeros(history.shape[1:]) if new is None else new
-                product.add(k, state, new)
-        for d, product in self.own:
-            if new is None:
-                new = np.zeros(history.shape[1:])
-            product.add(k, history[(k - d) % ring], new)
-        return np.zeros(history.shape[1:]) if new is None else new
-
-
-def _join(groups: list, at: np.ndarray | None, matrices: list) -> None:
-    """Add ``matrices`` to the group of ``groups`` with the same schedule ``at``, or start one."""
-    for n, (other, parts) in enumerate(groups):
-        if same_schedule(other, at):
-            groups[n] = (other, [a + b for a, b in zip(parts, matrices, strict=True)])
-            return
-    groups.append((at, list(matrices)))
+        while True:
+            k = yield scheduler.sending
+            if any(first <= k < stop for first, stop in outages):
+                continue
+            message = Message(ident, k, history[k % ring, ident])
+            for channel in channels:
+                channel.send(message)

@@ -24,15 +24,12 @@ from typing import NamedTuple
 
 import numpy as np
 import simpy
-from numpy.typing import ArrayLike
 
 from agentsim.engines.des.scheduler import Delivery
+from agentsim.engines.inbox import NEVER, Inboxes
 from agentsim.engines.trace import Tap
 
-__all__ = ["Channel", "Inboxes", "Message", "TracedChannel"]
-
-#: Send iteration recorded for a link that has received nothing yet.
-NEVER = -1
+__all__ = ["NEVER", "Channel", "Inboxes", "Message", "TracedChannel"]
 
 
 class Message(NamedTuple):
@@ -52,64 +49,6 @@ class Message(NamedTuple):
     sender: int
     sent: int
     state: np.ndarray
-
-
-class Inboxes:
-    """The receiving ends of every link, for all agents at once.
-
-    Agent ``i`` owns the contiguous slots ``offsets[i]:offsets[i+1]``, one per
-    sender it listens to, in the order given by ``senders[i]``.  Only
-    :meth:`Channel._deliver` writes here; each agent reads its own slots
-    through :meth:`state_of`.
-
-    Parameters
-    ----------
-    senders : sequence of sequence of int
-        ``senders[i]``: the agents ``i`` receives from, in slot order.
-    initial : numpy.ndarray, shape (N, dim)
-        Initial values, which stand in for messages not yet received.
-    """
-
-    def __init__(self, senders: Sequence[Sequence[int]], initial: np.ndarray):
-        counts = np.array([len(s) for s in senders], dtype=int)
-        self.offsets = np.concatenate([[0], np.cumsum(counts)])
-        self.sender = np.fromiter((j for s in senders for j in s), dtype=int, count=counts.sum())
-        self.state = np.array(initial[self.sender], dtype=float).reshape(-1, initial.shape[1])
-        self.sent = np.full(self.sender.size, NEVER, dtype=np.int64)
-        # Each link as one sortable key, receiver * N + sender, for vectorised lookups.
-        keys = np.repeat(np.arange(counts.size), counts) * counts.size + self.sender
-        self._by_key = np.argsort(keys, kind="stable")
-        self._keys = keys[self._by_key]
-
-    @property
-    def n_agents(self) -> int:
-        return self.offsets.size - 1
-
-    def slots(self, receivers: ArrayLike, senders: ArrayLike) -> np.ndarray:
-        """Global slot indices of the links ``senders[n] -> receivers[n]``."""
-        receivers = np.asarray(receivers, dtype=np.int64)
-        senders = np.asarray(senders, dtype=np.int64)
-        keys = receivers * self.n_agents + senders
-        pos = np.minimum(np.searchsorted(self._keys, keys), max(self._keys.size - 1, 0))
-        missing = (
-            np.flatnonzero(self._keys[pos] != keys) if self._keys.size else np.arange(keys.size)
-        )
-        if missing.size:
-            n = missing[0]
-            raise KeyError(f"agent {receivers[n]} does not listen to agent {senders[n]}")
-        return self._by_key[pos]
-
-    def slot(self, receiver: int, sender: int) -> int:
-        """Global slot index of the link ``sender -> receiver``."""
-        return int(self.slots([receiver], [sender])[0])
-
-    def state_of(self, receiver: int) -> np.ndarray:
-        """View of ``receiver``'s slots, shape ``(len(senders[receiver]), dim)``."""
-        return self.state[self.offsets[receiver] : self.offsets[receiver + 1]]
-
-    def sent_of(self, receiver: int) -> np.ndarray:
-        """View of the send iterations of ``receiver``'s slots."""
-        return self.sent[self.offsets[receiver] : self.offsets[receiver + 1]]
 
 
 class Channel:

@@ -14,23 +14,39 @@ Delays are capped at the horizon (:func:`~agentsim.engines.base.usable_delays`):
 the history ring keeps ``min(max delay, iterations) + 1`` states, and a channel
 stores no message that would arrive after the last update (it counts it in flight).
 
-With ``trace=True`` the channels are :class:`~agentsim.engines.des.channels.TracedChannel`
+When the channels are not the paper's (:attr:`~agentsim.model.Model.ideal_channels`
+is false), every channel is a :class:`~agentsim.engines.des.links.LinkChannel`
+drawing from the channel stream, agents with outages are
+:class:`~agentsim.engines.des.agents.FaultyAgent` s, and the update keeps
+the state of the agents that are down.
+
+With ``trace=True`` the constant channels are :class:`~agentsim.engines.des.channels.TracedChannel`
 s reporting every message to a :class:`~agentsim.engines.trace.Tap`;
 otherwise nothing of the trace is on the run's path.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import partial
 
-import numpy as np
 import simpy
 
-from agentsim.engines.base import Recorder, usable_delays
-from agentsim.engines.des.agents import Agent, Rule
-from agentsim.engines.des.channels import Channel, Inboxes, TracedChannel
+from agentsim.channels.report import constant_reports
+from agentsim.engines.base import (
+    Recorder,
+    before_start,
+    history_ring,
+    link_stream,
+    usable_delays,
+)
+from agentsim.engines.des.agents import Agent, FaultyAgent
+from agentsim.engines.des.channels import Channel, TracedChannel
+from agentsim.engines.des.links import LinkChannel
 from agentsim.engines.des.scheduler import Scheduler
-from agentsim.engines.trace import Tap
+from agentsim.engines.inbox import Inboxes, Rule
+from agentsim.engines.matrix import totals
+from agentsim.engines.trace import Chunks, Tap
 from agentsim.model import Model
 from agentsim.result import Result
 from agentsim.sinks import Sink
@@ -50,10 +66,19 @@ def run(model: Model, sink: Sink | None = None, trace: bool = False) -> Result:
 
     delays = usable_delays(model)
     update = model.algorithm.update(model, delays)
-    inboxes = Inboxes(update.senders(), model.initial)
+    inboxes = Inboxes(update.senders(), before_start(model))
     horizon = model.iterations
-    tap = Tap(model.dim) if trace else None
-    make = Channel if tap is None else partial(TracedChannel, tap=tap)
+    stream = None if model.ideal_channels else link_stream(model, update, inboxes)
+    tap = Tap(model.dim) if trace and stream is None else None
+    chunks = None
+    make: Callable[..., Channel]
+    if stream is not None:
+        chunks = (
+            Chunks(stream.channel, stream.sender, stream.receiver, model.dim) if trace else None
+        )
+        make = partial(LinkChannel, stream=stream, chunks=chunks)
+    else:
+        make = Channel if tap is None else partial(TracedChannel, tap=tap)
     channels = [
         make(env, name, latency, delay, inboxes, update.receivers(name), horizon)
         for name, (latency, delay) in update.channels().items()
@@ -61,26 +86,44 @@ def run(model: Model, sink: Sink | None = None, trace: bool = False) -> Result:
     rule = Rule(update, inboxes)
 
     ring = delays.ring
-    history = np.empty((ring, net.n_agents, model.dim))
-    history[:] = model.initial
+    history = history_ring(model, ring)
 
     def step(k: int) -> None:
         history[(k + 1) % ring] = rule.update(k, history)  # every read done first
+
+    def frozen_step(k: int) -> None:
+        assert stream is not None
+        new = rule.update(k, history)
+        down = stream.down(k)
+        if down.size:
+            new[down] = history[k % ring][down]
+        history[(k + 1) % ring] = new
 
     scheduler = Scheduler(
         env,
         model.dt,
         model.iterations,
-        update=step,
+        update=step if stream is None or not stream.frozen_agents.size else frozen_step,
         observe=lambda k: recorder.record(k, history[k % ring]),
+        begin=None if stream is None else stream.draw,
     )
     leaders = set(net.leaders.tolist())
     for i in range(net.n_agents):  # in id order, the order each channel expects its batch
         out = [c for c in channels if c.fanout(i)]
-        Agent(i, "leader" if i in leaders else "follower", scheduler, history, out)
+        role = "leader" if i in leaders else "follower"
+        outages = [] if stream is None else stream.outages(i)
+        if outages:
+            FaultyAgent(i, role, scheduler, history, out, outages)
+        else:
+            Agent(i, role, scheduler, history, out)
 
     env.run(until=scheduler.process)
+    if stream is not None:
+        reports = stream.log.reports()
+        traced = None if chunks is None else chunks.trace()
+        return recorder.result(totals(reports), traced, reports)
     sent = sum(c.sent for c in channels)
     delivered = sum(c.delivered for c in channels)
     messages = {"sent": sent, "delivered": delivered, "in_flight": sent - delivered}
-    return recorder.result(messages, None if tap is None else tap.trace())
+    reports = constant_reports(update, horizon)
+    return recorder.result(messages, None if tap is None else tap.trace(), reports)

@@ -68,6 +68,9 @@ class Scheduler:
     observe : callable, optional
         Called as ``observe(k)`` once ``x(k)`` is known by every agent, for
         ``k = 1 .. iterations``.
+    begin : callable, optional
+        Called as ``begin(k)`` at the start of iteration ``k``, before phase 1
+        (the channel stream draws there).
     """
 
     def __init__(
@@ -77,12 +80,14 @@ class Scheduler:
         iterations: int,
         update: Callable[[int], None] | None = None,
         observe: Callable[[int], None] | None = None,
+        begin: Callable[[int], object] | None = None,
     ):
         self.env = env
         self.dt = dt
         self.iterations = iterations
         self.update = update
         self.observe = observe
+        self.begin = begin
         self.sending = env.event()
         self.process = env.process(self._drive())
 
@@ -98,6 +103,8 @@ class Scheduler:
         env = self.env
         yield env.timeout(0)  # let agents started after the scheduler wait on phase 0
         for k in range(self.iterations):
+            if self.begin is not None:
+                self.begin(k)
             phase, self.sending = self.sending, env.event()
             phase.succeed(k)
             yield env.timeout(0)  # after the sends and the urgent deliveries of time k

@@ -1,0 +1,6 @@
+"""Channels beyond uniform latency (MODEL.md): what they do, and the one stream both engines draw.
+
+- :mod:`~agentsim.channels.spec`: latency distributions, order, loss, quantization, faults.
+- :mod:`~agentsim.channels.stream`: every link's draws, iteration by iteration.
+- :mod:`~agentsim.channels.report`: what happened on each channel.
+"""

@@ -1,0 +1,219 @@
+"""What happened on each channel: messages sent, delivered, lost, stale, in flight, latency.
+
+Every point-to-point message ends one way (MODEL.md, "Channels beyond uniform
+latency"): **lost** (never delivered), **delivered** (it became usable and
+was fresher than what the receiver held), **stale** (it became usable but the
+receiver already held a fresher one, so it was discarded), or **in flight**
+(still travelling when the run ended: usable only at or after ``iterations``).
+``sent = delivered + lost + stale + in_flight``.  The realised latency is
+over every message not lost, in seconds, as drawn.
+
+A :class:`ChannelLog` counts while a run simulates every link
+(:mod:`agentsim.channels.stream`); :func:`constant_reports` gives the same
+:class:`ChannelReport` s for the paper's channels without counting, since
+with one constant delay every count follows from the links and the horizon.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from agentsim.algorithms.terms import LinearUpdate
+    from agentsim.channels.spec import Medium
+
+__all__ = ["ChannelLog", "ChannelReport", "constant_reports"]
+
+COUNTS = ("sent", "delivered", "lost", "stale", "in_flight")
+
+
+@dataclass(frozen=True)
+class ChannelReport:
+    """One channel's account of a run.
+
+    Attributes
+    ----------
+    name : str
+        As the algorithm's terms name it, e.g. ``"leaders"``.
+    medium : str
+        What the channel does, one line (:meth:`~agentsim.channels.spec.Medium.describe`).
+    sent, delivered, lost, stale, in_flight : int
+        Point-to-point messages (see the module docstring).
+    latency_mean, latency_min, latency_max : float
+        Realised latency of the messages not lost, seconds (NaN if none).
+    per_iteration : dict of str to numpy.ndarray, each shape (iterations,)
+        ``delivered`` and ``stale`` at the iteration they became usable,
+        ``lost`` at the iteration they were sent, ``latency`` the mean
+        realised latency (seconds) of the messages sent then and not lost.
+    """
+
+    name: str
+    medium: str
+    sent: int
+    delivered: int
+    lost: int
+    stale: int
+    in_flight: int
+    latency_mean: float
+    latency_min: float
+    latency_max: float
+    per_iteration: dict[str, np.ndarray]
+
+    def summary(self) -> dict:
+        """The totals as plain values, for ``summary.json`` (NaN latency as None)."""
+        out: dict = {"medium": self.medium}
+        out.update({key: int(getattr(self, key)) for key in COUNTS})
+        for key in ("mean", "min", "max"):
+            value = float(getattr(self, f"latency_{key}"))
+            out[f"latency_{key}_s"] = value if np.isfinite(value) else None
+        return out
+
+    def line(self) -> str:
+        """One line for the run's printout."""
+        latency = (
+            f"latency {self.latency_mean:.4g} s (min {self.latency_min:.4g}, max "
+            f"{self.latency_max:.4g})"
+            if np.isfinite(self.latency_mean)
+            else "no latency realised"
+        )
+        return (
+            f"{self.name}: {self.sent} sent, {self.delivered} delivered, {self.lost} lost, "
+            f"{self.stale} stale, {self.in_flight} in flight; {latency}"
+        )
+
+
+class ChannelLog:
+    """Counts every message of a run, per channel and per iteration.
+
+    Parameters
+    ----------
+    names : sequence of str
+        The channels.
+    media : sequence of Medium
+        Their media, for the reports.
+    iterations : int
+        The horizon.
+    """
+
+    def __init__(self, names: Sequence[str], media: Sequence[Medium], iterations: int):
+        self.names = tuple(names)
+        self.media = tuple(media)
+        self.iterations = iterations
+        c = len(self.names)
+        self.series = {
+            key: np.zeros((iterations, c), dtype=np.int64)
+            for key in ("sent", "delivered", "lost", "stale", "travelled")
+        }
+        self.latency_sum = np.zeros((iterations, c))
+        self.latency_min = np.full(c, np.inf)
+        self.latency_max = np.full(c, -np.inf)
+
+    def sent(self, k: int, usable: np.ndarray, latency: np.ndarray, channel: np.ndarray) -> None:
+        """Count the messages of iteration ``k``'s draws, arrays over every link.
+
+        ``usable``: as :attr:`~agentsim.channels.stream.Sends.usable` (-1 lost,
+        -2 not sent); ``latency``: seconds; ``channel``: each link's index.
+        """
+        c = len(self.names)
+        sent = usable != -2
+        travelled = usable >= 0
+        self.series["sent"][k] = np.bincount(channel[sent], minlength=c)
+        self.series["travelled"][k] = np.bincount(channel[travelled], minlength=c)
+        self.series["lost"][k] = self.series["sent"][k] - self.series["travelled"][k]
+        on, seconds = channel[travelled], latency[travelled]
+        self.latency_sum[k] = np.bincount(on, weights=seconds, minlength=c)
+        for n in np.unique(on).tolist():
+            mine = seconds[on == n]
+            self.latency_min[n] = min(self.latency_min[n], float(mine.min()))
+            self.latency_max[n] = max(self.latency_max[n], float(mine.max()))
+
+    def delivered(self, k: int, channel: np.ndarray, fresher: np.ndarray) -> None:
+        """Count messages usable from ``k``: their channels, and which were fresher than held."""
+        c = len(self.names)
+        self.series["delivered"][k] += np.bincount(channel[fresher], minlength=c)
+        self.series["stale"][k] += np.bincount(channel[~fresher], minlength=c)
+
+    def reports(self) -> tuple[ChannelReport, ...]:
+        """Every channel's report, in channel order."""
+        s = self.series
+        out = []
+        for n, name in enumerate(self.names):
+            sent, lost = int(s["sent"][:, n].sum()), int(s["lost"][:, n].sum())
+            delivered, stale = int(s["delivered"][:, n].sum()), int(s["stale"][:, n].sum())
+            travelled = s["travelled"][:, n]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                mean_k = np.where(travelled > 0, self.latency_sum[:, n] / travelled, np.nan)
+                mean = self.latency_sum[:, n].sum() / travelled.sum()
+            found = travelled.sum() > 0
+            out.append(
+                ChannelReport(
+                    name,
+                    self.media[n].describe(),
+                    sent,
+                    delivered,
+                    lost,
+                    stale,
+                    sent - lost - delivered - stale,
+                    float(mean) if found else float("nan"),
+                    float(self.latency_min[n]) if found else float("nan"),
+                    float(self.latency_max[n]) if found else float("nan"),
+                    {
+                        "delivered": s["delivered"][:, n],
+                        "lost": s["lost"][:, n],
+                        "stale": s["stale"][:, n],
+                        "latency": mean_k,
+                    },
+                )
+            )
+        return tuple(out)
+
+
+def constant_reports(update: LinearUpdate, iterations: int) -> tuple[ChannelReport, ...]:
+    """The reports of a run whose channels are all the paper's (constant latency, nothing lost).
+
+    Each of a channel's links sends at every iteration; a message sent at
+    ``k`` is delivered at ``k + d`` if that is before ``iterations``, else in flight.
+
+    >>> from agentsim.algorithms.terms import LinearUpdate, MessageTerm, sparse
+    >>> u = LinearUpdate(2, (MessageTerm("c", 2.0, 2, (sparse([0], [1], [1.0], 2),)),), ())
+    >>> r = constant_reports(u, 5)[0]
+    >>> r.sent, r.delivered, r.in_flight, r.per_iteration["delivered"].tolist()
+    (5, 3, 2, [0, 0, 1, 1, 1])
+    """
+    from agentsim.channels.spec import Medium
+
+    out = []
+    for name, (latency, delay) in update.channels().items():
+        terms = [t for t in update.messages if t.channel == name]
+        links = sum(len(rs) for rs in update.receivers(name).values())
+        medium = terms[0].medium or Medium.constant(latency)
+        k = np.arange(iterations)
+        delivered = np.where(k >= delay, links, 0).astype(np.int64)
+        sent = links * iterations
+        done = int(delivered.sum())
+        seconds = float(latency) if links and iterations else float("nan")
+        out.append(
+            ChannelReport(
+                name,
+                medium.describe(),
+                sent,
+                done,
+                0,
+                0,
+                sent - done,
+                seconds,
+                seconds,
+                seconds,
+                {
+                    "delivered": delivered,
+                    "lost": np.zeros(iterations, dtype=np.int64),
+                    "stale": np.zeros(iterations, dtype=np.int64),
+                    "latency": np.full(iterations, seconds),
+                },
+            )
+        )
+    return tuple(out)

@@ -1,0 +1,102 @@
+"""Channels over drawn links: every message its own latency, loss and rounding.
+
+When the model's channels are not the paper's (drawn latencies, loss,
+quantization, faults; MODEL.md, "Channels beyond uniform latency"), each
+channel of the event engine is a :class:`LinkChannel`.  Agents still send one
+:class:`~agentsim.engines.des.channels.Message` per channel per iteration;
+the channel gathers the messages of an iteration, and one urgent
+:class:`~agentsim.engines.des.scheduler.Delivery` event at the same time
+(``dispatch``) looks up what the channel stream drew for each of their links
+(:class:`~agentsim.channels.stream.Stream`, the draws the matrix engine uses
+too), rounds what they carry, and schedules one delivery event per channel,
+send iteration and arrival iteration.  Deliveries of one arrival run in the
+order they were sent, so a receiver keeps the freshest message it got and
+counts the others stale.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from functools import partial
+
+import numpy as np
+import simpy
+
+from agentsim.channels.stream import NOT_SENT, Stream, by_arrival
+from agentsim.engines.des.channels import Channel, Message
+from agentsim.engines.des.scheduler import Delivery
+from agentsim.engines.inbox import Inboxes
+from agentsim.engines.trace import Chunks
+
+__all__ = ["LinkChannel"]
+
+
+class LinkChannel(Channel):
+    """A channel whose every message takes the latency, loss and rounding the stream drew.
+
+    Parameters
+    ----------
+    env, name, latency, delay, inboxes, receivers, horizon
+        As for :class:`~agentsim.engines.des.channels.Channel`; ``latency`` and
+        ``delay`` are the nominal ones.
+    stream : Stream
+        Draws every link's sends; :attr:`draws` holds the current iteration's.
+    chunks : Chunks or None
+        Where the channel records every message it sends, when the run is traced.
+    """
+
+    def __init__(
+        self,
+        env: simpy.Environment,
+        name: str,
+        latency: float,
+        delay: int,
+        inboxes: Inboxes,
+        receivers: Mapping[int, Sequence[int]],
+        horizon: int,
+        *,
+        stream: Stream,
+        chunks: Chunks | None = None,
+    ):
+        super().__init__(env, name, latency, delay, inboxes, receivers, horizon)
+        self.stream = stream
+        self.chunks = chunks
+        self._outgoing: list[Message] = []
+
+    def send(self, message: Message) -> None:
+        """Take ``message`` for this iteration's dispatch (scheduled by the first one)."""
+        if message.sender not in self._fanout:
+            raise KeyError(f"channel {self.name!r} has no route from agent {message.sender}")
+        if not self._outgoing:
+            Delivery(self.env, 0, self._dispatch)
+        self._outgoing.append(message)
+
+    def in_flight(self) -> int:
+        """Not counted here: the stream's log has every message's fate."""
+        raise NotImplementedError("a LinkChannel's counts are in its stream's log")
+
+    def _dispatch(self, event: Delivery) -> None:
+        batch, self._outgoing = self._outgoing, []
+        k = batch[0].sent
+        draws = self.stream.sends
+        assert draws is not None and draws.sent == k, "the stream draws before the sends"
+        index = np.fromiter((m.sender for m in batch), dtype=np.int64, count=len(batch))
+        counts = self._count[index]
+        owner = np.repeat(np.arange(len(batch)), counts)
+        first = np.cumsum(counts) - counts
+        slots = self._slots[self._start[index][owner] + np.arange(owner.size) - first[owner]]
+        states = np.concatenate([m.state for m in batch]).reshape(len(batch), -1)[owner]
+        usable = draws.usable[slots]
+        if (usable == NOT_SENT).any():
+            raise RuntimeError(f"channel {self.name!r}: a message from an agent that is down")
+        values = self.stream.carry(slots, states)
+        if self.chunks is not None:
+            self.chunks.add(slots, k, usable, values)
+        env = self.env
+        for u, part in by_arrival(usable, self.horizon or 0):
+            arrive = partial(self._arrive, slots[part], k, values[part])
+            Delivery(env, u - k, arrive)
+
+    def _arrive(self, slots: np.ndarray, sent: int, values: np.ndarray, event: Delivery) -> None:
+        fresher = self.inboxes.deliver(slots, sent, values)
+        self.stream.log.delivered(int(self.env.now), self.stream.channel[slots], fresher)
