@@ -56,21 +56,43 @@ def _ceil_unless_whole(ratio: _Ratio, exact: _Ratio) -> int:
     return math.ceil(ratio)
 
 
-def delays_capped(latency: np.ndarray, dt: float, cap: int) -> np.ndarray:
+def delays_capped(
+    latency: np.ndarray,
+    dt: float,
+    cap: int,
+    out: np.ndarray | None = None,
+    scratch: tuple[np.ndarray, ...] | None = None,
+) -> np.ndarray:
     """:func:`delay_iterations` of every latency (seconds, finite, >= 0), capped at ``cap``.
 
-    Elementwise, int64; the same whole-number rule, so a latency array gives
-    exactly the delays the scalar function gives, up to the cap.
+    Elementwise: the same whole-number rule, so a latency array gives exactly
+    the delays the scalar function gives, up to the cap.  ``out`` (int64) and
+    ``scratch`` (four float arrays and one bool array of the same shape) spare
+    the allocations of a call per iteration.
 
     >>> delays_capped(np.array([10.0, 0.3 / 0.1, 2.5, 1e308]), 1.0, 50).tolist()
     [10, 3, 3, 50]
     """
+    latency = np.asarray(latency, dtype=float)
+    if scratch is None:
+        scratch = (*(np.empty_like(latency) for _ in range(4)), np.empty(latency.shape, bool))
+    ratio, whole, diff, tolerance, exact = scratch
     with np.errstate(over="ignore"):
-        ratio = np.minimum(np.asarray(latency, dtype=float) / dt, float(cap) + 1.0)
-    whole = np.rint(ratio)
-    exact = np.abs(ratio - whole) <= EXACT * np.maximum(1.0, whole)
-    out = np.where(exact, whole, np.ceil(ratio))
-    return np.minimum(out, cap).astype(np.int64)
+        np.divide(latency, dt, out=ratio)
+    np.minimum(ratio, float(cap) + 1.0, out=ratio)
+    np.rint(ratio, out=whole)
+    np.subtract(ratio, whole, out=diff)
+    np.abs(diff, out=diff)
+    np.maximum(whole, 1.0, out=tolerance)
+    tolerance *= EXACT
+    np.less_equal(diff, tolerance, out=exact)
+    np.ceil(ratio, out=ratio)
+    np.copyto(ratio, whole, where=exact)
+    np.minimum(ratio, float(cap), out=ratio)
+    if out is None:
+        return ratio.astype(np.int64)
+    out[...] = ratio
+    return out
 
 
 def iterations_text(n: int) -> str:

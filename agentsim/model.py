@@ -90,7 +90,7 @@ class Model:
 
     @property
     def ideal_channels(self) -> bool:
-        """Whether every channel is the paper's (constant latency, no loss, exact) and nothing fails.
+        """Whether every channel is the paper's (constant latency, lossless, exact), nothing fails.
 
         Then both engines run as before this option existed; otherwise they
         simulate every link (:mod:`agentsim.channels.stream`).

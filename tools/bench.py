@@ -4,6 +4,7 @@ Usage::
 
     .venv/bin/python tools/bench.py                 # 400 and 10,000 agents, then matrix at 100,000
     .venv/bin/python tools/bench.py --quick         # 400 agents only, fewer iterations
+    .venv/bin/python tools/bench.py --channels      # 10,000 agents: constant vs jitter + loss
     .venv/bin/python tools/bench.py --help
 
 For each workload the network and initial values are built once, from
@@ -127,6 +128,52 @@ def workload(
     return runs
 
 
+def drawn_channels(model, jitter: float = 0.5, loss: float = 0.05):
+    """``model`` with per-message uniform jitter of +-``jitter`` of each nominal latency and
+    ``loss`` on every channel (issue 11's speed workload); None on a tree without channels."""
+    import dataclasses
+
+    if "cluster_media" not in {f.name for f in dataclasses.fields(model)}:
+        return None
+    from agentsim.channels.spec import Bernoulli, Latency, Medium, Uniform
+
+    def medium(seconds: float) -> Medium:
+        spread = Uniform(seconds * (1 - jitter), seconds * (1 + jitter))
+        return Medium(Latency(spread), loss=Bernoulli(loss))
+
+    return dataclasses.replace(
+        model,
+        cluster_media=tuple(medium(s) for s in model.cluster_latency),
+        leader_medium=medium(model.leader_latency),
+        channel_seed=np.random.SeedSequence(model.network.n_agents),
+    )
+
+
+def channels_workload(iterations: int, seed: int, repeats: int) -> None:
+    """10,000 agents: des and matrix on constant channels, then with jitter and 5% loss."""
+    model = model_of(125, iterations, seed)
+    drawn = drawn_channels(model)
+    n = model.network.n_agents
+    print(
+        f"\n{n} agents, {iterations} iterations: constant channels, then uniform jitter "
+        "+-50% of each latency per message and 5% loss on every channel"
+    )
+    walls = {}
+    for label, m in (("constant", model), ("jitter+loss", drawn)):
+        if m is None:
+            print(f"  {label}: this tree has no drawn channels")
+            continue
+        for name in ("des", "matrix"):
+            print(f"  running {name} ({label}) ...", file=sys.stderr, flush=True)
+            walls[label, name] = median_run(m, name, repeats).wall
+            print(f"  {name:7} {label:12} {walls[label, name]:8.3f} s")
+    for name, limit in (("des", 1.5), ("matrix", 3.0)):
+        if ("jitter+loss", name) in walls:
+            ratio = walls["jitter+loss", name] / walls["constant", name]
+            mark = "met" if ratio <= limit else "NOT met"
+            print(f"  {name}: jitter+loss / constant = {ratio:.2f}x (target <= {limit:g}x): {mark}")
+
+
 def verdict(label: str, value: float, target: float) -> None:
     mark = "met" if value >= target else "NOT met"
     print(f"  {label}: {value:.3g} (target >= {target:g}): {mark}")
@@ -150,6 +197,12 @@ def main(argv=None) -> int:
         default=5,
         help="runs of des and matrix per workload, the median reported (naive runs once)",
     )
+    p.add_argument(
+        "--channels",
+        action="store_true",
+        help="only the 10,000-agent workload, des and matrix, constant channels against "
+        "per-message jitter and 5%% loss (no naive run)",
+    )
     args = p.parse_args(argv)
     print(
         f"agentsim {agentsim.__version__}, Python {platform.python_version()}, "
@@ -157,6 +210,9 @@ def main(argv=None) -> int:
         f"(each run uses one), {platform.processor() or platform.platform()}"
     )
     three = ["des", "matrix", "naive"]
+    if args.channels:
+        channels_workload(args.large_iterations or args.iterations, args.seed, args.repeats)
+        return 0
     if args.quick:
         workload(5, 50, args.seed, three, args.repeats)
         return 0

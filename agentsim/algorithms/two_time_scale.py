@@ -30,7 +30,7 @@ SELF_TERMS = ("delayed", "fresh")
 
 
 def cluster_channels(model: ModelView) -> dict[str, tuple[Medium, list[int]]]:
-    """The intra-cluster channels: ``{name: (medium, clusters)}``, clusters of one medium sharing one.
+    """The intra-cluster channels, ``{name: (medium, clusters)}``: one per distinct medium.
 
     A channel is named for its (nominal) latency, ``"clusters at 2 s"``; two
     media of the same nominal latency (say, one lossy) get ``#2``, ``#3`` after it.

@@ -1,10 +1,12 @@
 """What happened on each channel: messages sent, delivered, lost, stale, in flight, latency.
 
 Every point-to-point message ends one way (MODEL.md, "Channels beyond uniform
-latency"): **lost** (never delivered), **delivered** (it became usable and
-was fresher than what the receiver held), **stale** (it became usable but the
-receiver already held a fresher one, so it was discarded), or **in flight**
-(still travelling when the run ended: usable only at or after ``iterations``).
+latency"): **lost** (never delivered), **delivered** (taken by its receiver:
+it became usable and was the freshest the receiver had for that link),
+**stale** (it became usable but the receiver already held a fresher one, or a
+fresher one became usable at the same iteration, so it was never used), or
+**in flight** (still travelling when the run ended: usable only at or after
+``iterations``).
 ``sent = delivered + lost + stale + in_flight``.  The realised latency is
 over every message not lost, in seconds, as drawn.
 
@@ -89,6 +91,10 @@ class ChannelReport:
 class ChannelLog:
     """Counts every message of a run, per channel and per iteration.
 
+    The stream reports each iteration's draws (:meth:`record`); the engine each
+    iteration's takes (:meth:`taken`).  A message that became usable and was
+    not taken is stale, so stale counts are what arrived minus what was taken.
+
     Parameters
     ----------
     names : sequence of str
@@ -106,49 +112,53 @@ class ChannelLog:
         c = len(self.names)
         self.series = {
             key: np.zeros((iterations, c), dtype=np.int64)
-            for key in ("sent", "delivered", "lost", "stale", "travelled")
+            for key in ("sent", "arrived", "taken", "lost", "travelled")
         }
         self.latency_sum = np.zeros((iterations, c))
         self.latency_min = np.full(c, np.inf)
         self.latency_max = np.full(c, -np.inf)
 
-    def sent(self, k: int, usable: np.ndarray, latency: np.ndarray, channel: np.ndarray) -> None:
-        """Count the messages of iteration ``k``'s draws, arrays over every link.
+    def record(
+        self,
+        k: int,
+        c: int,
+        sent: int,
+        lost: int,
+        latency: tuple[float, float, float],
+        arrivals: np.ndarray,
+    ) -> None:
+        """Count channel ``c``'s messages sent at ``k``: how many were ``sent`` and ``lost``,
+        the ``(sum, min, max)`` latency in seconds of the others, and ``arrivals[d]``:
+        how many of them become usable at ``k + d``."""
+        s = self.series
+        s["sent"][k, c] = sent
+        s["lost"][k, c] = lost
+        s["travelled"][k, c] = sent - lost
+        if sent - lost:
+            self.latency_sum[k, c] = latency[0]
+            self.latency_min[c] = min(self.latency_min[c], latency[1])
+            self.latency_max[c] = max(self.latency_max[c], latency[2])
+        stop = min(arrivals.size, self.iterations - k)
+        s["arrived"][k : k + stop, c] += arrivals[:stop]
 
-        ``usable``: as :attr:`~agentsim.channels.stream.Sends.usable` (-1 lost,
-        -2 not sent); ``latency``: seconds; ``channel``: each link's index.
-        """
-        c = len(self.names)
-        sent = usable != -2
-        travelled = usable >= 0
-        self.series["sent"][k] = np.bincount(channel[sent], minlength=c)
-        self.series["travelled"][k] = np.bincount(channel[travelled], minlength=c)
-        self.series["lost"][k] = self.series["sent"][k] - self.series["travelled"][k]
-        on, seconds = channel[travelled], latency[travelled]
-        self.latency_sum[k] = np.bincount(on, weights=seconds, minlength=c)
-        for n in np.unique(on).tolist():
-            mine = seconds[on == n]
-            self.latency_min[n] = min(self.latency_min[n], float(mine.min()))
-            self.latency_max[n] = max(self.latency_max[n], float(mine.max()))
-
-    def delivered(self, k: int, channel: np.ndarray, fresher: np.ndarray) -> None:
-        """Count messages usable from ``k``: their channels, and which were fresher than held."""
-        c = len(self.names)
-        self.series["delivered"][k] += np.bincount(channel[fresher], minlength=c)
-        self.series["stale"][k] += np.bincount(channel[~fresher], minlength=c)
+    def taken(self, k: int, c: int, count: int) -> None:
+        """``count`` messages of channel ``c`` were taken at iteration ``k`` (fresher than held)."""
+        self.series["taken"][k, c] += count
 
     def reports(self) -> tuple[ChannelReport, ...]:
         """Every channel's report, in channel order."""
         s = self.series
         out = []
         for n, name in enumerate(self.names):
+            taken = s["taken"][:, n]
+            stale = s["arrived"][:, n] - taken
             sent, lost = int(s["sent"][:, n].sum()), int(s["lost"][:, n].sum())
-            delivered, stale = int(s["delivered"][:, n].sum()), int(s["stale"][:, n].sum())
             travelled = s["travelled"][:, n]
+            found = travelled.sum() > 0
             with np.errstate(invalid="ignore", divide="ignore"):
                 mean_k = np.where(travelled > 0, self.latency_sum[:, n] / travelled, np.nan)
-                mean = self.latency_sum[:, n].sum() / travelled.sum()
-            found = travelled.sum() > 0
+            mean = self.latency_sum[:, n].sum() / travelled.sum() if found else np.nan
+            delivered, stale_total = int(taken.sum()), int(stale.sum())
             out.append(
                 ChannelReport(
                     name,
@@ -156,15 +166,15 @@ class ChannelLog:
                     sent,
                     delivered,
                     lost,
-                    stale,
-                    sent - lost - delivered - stale,
-                    float(mean) if found else float("nan"),
+                    stale_total,
+                    sent - lost - delivered - stale_total,
+                    float(mean),
                     float(self.latency_min[n]) if found else float("nan"),
                     float(self.latency_max[n]) if found else float("nan"),
                     {
-                        "delivered": s["delivered"][:, n],
+                        "delivered": taken,
                         "lost": s["lost"][:, n],
-                        "stale": s["stale"][:, n],
+                        "stale": stale,
                         "latency": mean_k,
                     },
                 )

@@ -63,7 +63,11 @@ class Distribution(Protocol):
     @property
     def minimum(self) -> float: ...
     def sample(self, u: np.ndarray) -> np.ndarray:
-        """Latencies (seconds) for uniforms ``u`` in ``[0, 1)``, elementwise."""
+        """Latencies (seconds) for uniforms ``u`` in ``[0, 1)``, elementwise.
+
+        ``u`` (float64) may be overwritten with the result: the channel
+        stream samples a buffer per iteration without allocating.
+        """
         ...
 
     def describe(self) -> str: ...
@@ -108,7 +112,9 @@ class Uniform:
         return self.low
 
     def sample(self, u: np.ndarray) -> np.ndarray:
-        return self.low + u * (self.high - self.low)
+        u *= self.high - self.low
+        u += self.low
+        return u
 
     def describe(self) -> str:
         return f"uniform [{self.low:g}, {self.high:g}] s"
@@ -131,7 +137,10 @@ class Exponential:
         return self.shift
 
     def sample(self, u: np.ndarray) -> np.ndarray:
-        return self.shift - self.mean_excess * np.log1p(-u)
+        np.negative(u, out=u)
+        np.log1p(u, out=u)
+        u *= self.mean_excess
+        return np.subtract(self.shift, u, out=u)
 
     def describe(self) -> str:
         return f"exponential, shift {self.shift:g} s, mean {self.mean_excess:g} s"
@@ -154,7 +163,13 @@ class Lognormal:
         return 0.0
 
     def sample(self, u: np.ndarray) -> np.ndarray:
-        return self.median * np.exp(self.sigma * ndtri(u))
+        if self.sigma == 0:  # not 0 * ndtri(0) = 0 * -inf, which is NaN
+            return np.full(np.shape(u), self.median)
+        ndtri(u, out=u)
+        u *= self.sigma
+        np.exp(u, out=u)
+        u *= self.median
+        return u
 
     def describe(self) -> str:
         return f"lognormal, median {self.median:g} s, sigma {self.sigma:g}"
@@ -177,9 +192,12 @@ class Empirical:
         return min(v for v, w in zip(self.values, self.weights, strict=True) if w > 0)
 
     def sample(self, u: np.ndarray) -> np.ndarray:
-        cumulative = np.cumsum(self.weights) / np.sum(self.weights)
+        weights = np.asarray(self.weights, dtype=float)
+        cumulative = np.cumsum(weights) / np.sum(weights)
         pick = np.searchsorted(cumulative, u, side="right")
-        return np.asarray(self.values)[np.minimum(pick, len(self.values) - 1)]
+        # cumulative can end just below 1: a u past it is the last value of positive weight
+        last = int(np.flatnonzero(weights > 0)[-1])
+        return np.asarray(self.values)[np.minimum(pick, last)]
 
     def describe(self) -> str:
         return f"empirical over {len(self.values)} values, mean {self.mean:g} s"
@@ -220,8 +238,11 @@ class Latency:
         return isinstance(self.dist, Constant)
 
     def sample(self, u: np.ndarray) -> np.ndarray:
-        """Latencies in seconds for uniforms ``u``, clipped at :attr:`max`."""
-        return np.minimum(self.dist.sample(u), self.max)
+        """Latencies in seconds for uniforms ``u`` (may be overwritten), clipped at :attr:`max`."""
+        out = self.dist.sample(u)
+        if self.max < math.inf:
+            np.minimum(out, self.max, out=out)
+        return out
 
     def describe(self) -> str:
         text = self.dist.describe()

@@ -3,19 +3,23 @@
 MODEL.md, "Channels beyond uniform latency".  Both engines draw here, so they
 see the same latencies, losses and roundings and still agree to rounding
 error.  A :class:`Stream` covers every directed link of an algorithm's update
-(:class:`~agentsim.algorithms.terms.LinearUpdate`), in the order of the
-receivers' inbox slots (:class:`~agentsim.engines.inbox.Inboxes`), and draws
-from one generator seeded with the model's ``channel_seed``:
+(:class:`~agentsim.algorithms.terms.LinearUpdate`).  Its **links** are the
+inbox slots (:class:`~agentsim.engines.inbox.Inboxes`) sorted by channel, so
+each channel's links are one contiguous range (``ranges``); ``slot`` and
+``link_of_slot`` translate.  It draws from one generator seeded with the
+model's ``channel_seed``:
 
-- once, at the start: the latency of every link whose latency is drawn
-  ``per = "link"``;
-- every iteration ``k``, in this order, whoever sends: a latency uniform for
-  every link drawn ``per = "message"``, a chain-step uniform for every
-  Gilbert-Elliott link, a loss uniform for every lossy link, and ``dim``
-  dither uniforms for every dithered link.
+- once, at the start, channel by channel: the latency of every link of a
+  channel drawn ``per = "link"`` (one uniform each);
+- every iteration ``k``, channel by channel, whoever sends: one latency
+  uniform per link if drawn ``per = "message"``; for Gilbert-Elliott loss one
+  chain-step and one loss uniform per link; for a loss probability ``p``, the
+  lost links as the gaps of geometric draws (the same Bernoulli(``p``) losses
+  as one uniform per link, for about ``p`` as many draws) when ``p <= 1/4``,
+  else one uniform per link; for dithered quantization ``dim`` uniforms per link.
 
 Drawing for every link every iteration, whether or not its sender is up,
-keeps each message's draws independent of faults and of the other links.
+keeps each message's draws independent of faults.
 
 A message sent at iteration ``k`` over a latency of ``L`` seconds is usable
 from ``k + ceil(L / dt)`` (the exact-multiple rule,
@@ -26,6 +30,7 @@ delivered message.  Lost messages are :data:`~agentsim.result.LOST`.
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -68,10 +73,14 @@ def by_arrival(usable: np.ndarray, horizon: int) -> list[tuple[int, np.ndarray]]
     if not keep.size:
         return []
     u = usable[keep]
-    first = int(u.min())
-    if first == int(u.max()):
+    first, last = int(u.min()), int(u.max())
+    if first == last:
         return [(first, keep)]
-    order = np.argsort(u, kind="stable")
+    if last - first < 8:  # a few masks beat a sort
+        parts = ((v, keep[u == v]) for v in range(first, last + 1))
+        return [(v, part) for v, part in parts if part.size]
+    small = np.int16 if last - first < 2**15 else np.int64  # a radix sort for int16
+    order = np.argsort((u - first).astype(small), kind="stable")
     u, keep = u[order], keep[order]
     cut = np.flatnonzero(np.diff(u)) + 1
     starts = np.concatenate([[0], cut])
@@ -87,8 +96,9 @@ class Sends:
     sent : int
         The iteration ``k``.
     usable : numpy.ndarray of int64, shape (links,)
-        The iteration from which the receiver may use the message, or
-        :data:`~agentsim.result.LOST`, or :data:`NOT_SENT` (sender down).
+        Per link (stream order): the iteration from which the receiver may use
+        the message, or :data:`~agentsim.result.LOST`, or :data:`NOT_SENT`
+        (sender down).  A buffer the next draw overwrites.
     latency : numpy.ndarray of float, shape (links,)
         Seconds, as drawn (clipped at the medium's ``max``); also for lost messages.
     """
@@ -104,9 +114,9 @@ class Stream:
     Parameters
     ----------
     sender, receiver : numpy.ndarray of int, shape (links,)
-        Each directed link, in slot order.
+        Each directed link, in inbox-slot order.
     channel : numpy.ndarray of int, shape (links,)
-        Index of each link's channel in ``names``.
+        Index of each slot's channel in ``names``.
     names : sequence of str
         The channels, as the algorithm's terms name them.
     media : sequence of Medium
@@ -120,6 +130,17 @@ class Stream:
         Dimension of the values carried.
     seed : numpy.random.SeedSequence or None
         The channel stream's seed; None only when nothing is random.
+
+    Attributes
+    ----------
+    sender, receiver, channel : numpy.ndarray of int64, shape (links,)
+        In stream (channel-major) order.
+    slot, link_of_slot : numpy.ndarray of int64
+        Link to inbox slot, and back.
+    ranges : list of (int, int)
+        Each channel's links, ``[start, stop)``.
+    bound : list of int
+        Each channel's largest possible delay, iterations (capped at the horizon).
     """
 
     def __init__(
@@ -135,67 +156,64 @@ class Stream:
         dim: int,
         seed: np.random.SeedSequence | None,
     ):
-        self.sender = np.asarray(sender, dtype=np.int64)
-        self.receiver = np.asarray(receiver, dtype=np.int64)
-        self.channel = np.asarray(channel, dtype=np.int64)
-        self.names = tuple(names)
-        self.media = tuple(media)
+        channel = np.asarray(channel, dtype=np.int64)
+        self.slot = np.argsort(channel, kind="stable")
+        self.link_of_slot = np.empty_like(self.slot)
+        self.link_of_slot[self.slot] = np.arange(self.slot.size)
+        self.sender = np.asarray(sender, dtype=np.int64)[self.slot]
+        self.receiver = np.asarray(receiver, dtype=np.int64)[self.slot]
+        self.channel = channel[self.slot]
+        self.names, self.media = tuple(names), tuple(media)
         self.dt, self.iterations, self.dim = dt, iterations, dim
+        cuts = np.searchsorted(self.channel, np.arange(len(self.names) + 1))
+        self.ranges = [(int(a), int(b)) for a, b in itertools.pairwise(cuts)]
         self.rng = np.random.default_rng(seed if seed is not None else 0)
-        self.log = ChannelLog(self.names, self.media, iterations)
-        self.sends: Sends | None = None  # the last draw
-        medium_of = [self.media[c] for c in range(len(self.media))]
         n = self.sender.size
-        latency = np.zeros(n)
-        self._per_message: list[tuple[np.ndarray, Medium]] = []
-        per_link: list[tuple[np.ndarray, Medium]] = []
-        self._lossy: list[tuple[np.ndarray, Bernoulli | GilbertElliott]] = []
-        self._fifo = np.zeros(n, dtype=bool)
-        self._step = np.zeros(n)  # quantization step per link, 0: exact
-        self._dithered = np.zeros(n, dtype=bool)
-        for c, medium in enumerate(medium_of):
-            links = np.flatnonzero(self.channel == c)
+        self._latency = np.zeros(n)
+        self._delay = np.zeros(n, dtype=np.int64)  # of the links not drawn per message
+        self.bound: list[int] = []
+        for (a, b), medium in zip(self.ranges, self.media, strict=True):
             lat = medium.latency
             if lat.constant:
-                latency[links] = lat.sample(np.zeros(links.size))
+                self._latency[a:b] = lat.sample(np.zeros(b - a))
             elif lat.per == "link":
-                per_link.append((links, medium))
-            else:
-                self._per_message.append((links, medium))
-            if medium.loss is not None:
-                self._lossy.append((links, medium.loss))
-            self._fifo[links] = medium.order == "fifo"
+                self._latency[a:b] = lat.sample(self.rng.random(b - a))
+            top = lat.sample(np.array([1.0 - 2.0**-53]))[0] if not lat.constant else 0.0
+            top = max(top, float(self._latency[a:b].max(initial=0.0)))
+            self.bound.append(int(delays_capped(np.array([top]), dt, iterations)[0]))
+        self._delay[:] = delays_capped(self._latency, dt, iterations)
+        self._usable = np.empty(n, dtype=np.int64)
+        self._scratch = (*(np.empty(n) for _ in range(4)), np.empty(n, dtype=bool))
+        self._bad = np.zeros(n, dtype=bool)  # Gilbert-Elliott state per link
+        self._fifo = np.zeros(n, dtype=bool)
+        self._last = np.full(n, -1, dtype=np.int64)  # fifo: the last message's usable
+        self._step = np.zeros(n)
+        self._dithered = np.zeros(n, dtype=bool)
+        for (a, b), medium in zip(self.ranges, self.media, strict=True):
+            self._fifo[a:b] = medium.order == "fifo"
             if medium.quantize is not None:
-                self._step[links] = medium.quantize.step
-                self._dithered[links] = medium.quantize.mode == "dither"
-        for links, medium in per_link:  # one draw per link, before any iteration's
-            latency[links] = medium.latency.sample(self.rng.random(links.size))
-        self._latency = latency
-        self._ge = [(links, m) for links, m in self._lossy if isinstance(m, GilbertElliott)]
-        self._bad = np.zeros(n, dtype=bool)
-        self._last = np.full(n, -1, dtype=np.int64)  # fifo: last delivered message's usable
+                self._step[a:b] = medium.quantize.step
+                self._dithered[a:b] = medium.quantize.mode == "dither"
+        self._any_fifo = bool(self._fifo.any())
         self._quantized = bool(self._step.any())
-        self._dither: np.ndarray | None = None
-        self._dither_row = np.full(n, -1, dtype=np.int64)
-        dithered = np.flatnonzero(self._dithered)
-        self._dither_row[dithered] = np.arange(dithered.size)
-        self._n_dither = dithered.size
+        self._dither = np.zeros((n, dim)) if self._dithered.any() else None
         self._agent_faults = [
             (f.agent, *fault_iterations(f, dt, iterations))
             for f in faults
             if isinstance(f, AgentFault)
         ]
         self._link_faults = []
+        low, high = np.minimum(self.sender, self.receiver), np.maximum(self.sender, self.receiver)
         for f in faults:
             if isinstance(f, LinkFault):
-                lo, hi = f.pair
-                on = np.flatnonzero(
-                    (np.minimum(self.sender, self.receiver) == lo)
-                    & (np.maximum(self.sender, self.receiver) == hi)
-                )
+                on = np.flatnonzero((low == f.pair[0]) & (high == f.pair[1]))
                 self._link_faults.append((on, *fault_iterations(f, dt, iterations)))
         self._by_sender = {a: np.flatnonzero(self.sender == a) for a, _, _ in self._agent_faults}
         self.frozen_agents = np.array(sorted({a for a, _, _ in self._agent_faults}), dtype=np.int64)
+        self.log = ChannelLog(self.names, self.media, iterations)
+        self.sends: Sends | None = None  # the last draw
+        # latency (sum, min, max) and delay histogram of a channel not drawn per message
+        self._stats: dict[int, tuple[tuple[float, float, float], np.ndarray]] = {}
 
     def outages(self, agent: int) -> list[tuple[int, int]]:
         """The iteration intervals ``[first, stop)`` in which ``agent`` is down."""
@@ -210,52 +228,110 @@ class Stream:
 
     def draw(self, k: int) -> Sends:
         """The draws of iteration ``k`` (call once per iteration, in order)."""
-        rng = self.rng
-        latency = self._latency.copy() if self._per_message else self._latency
-        for links, medium in self._per_message:
-            latency[links] = medium.latency.sample(rng.random(links.size))
-        steps = [rng.random(links.size) for links, _ in self._ge]
-        losses = [rng.random(links.size) for links, _ in self._lossy]
-        self._dither = rng.random((self._n_dither, self.dim)) if self._n_dither else None
-
-        sending = np.ones(latency.size, dtype=bool)
-        for agent, first, stop in self._agent_faults:
-            if first <= k < stop:
-                sending[self._by_sender[agent]] = False
-        lost = np.zeros(latency.size, dtype=bool)
-        for on, first, stop in self._link_faults:
-            if first <= k < stop:
-                lost[on] = True
-        for (links, ge), u in zip(self._ge, steps, strict=True):
-            go = sending[links]
-            bad = self._bad[links]
-            moved = np.where(bad, u >= ge.bad_to_good, u < ge.good_to_bad)
-            self._bad[links] = np.where(go, moved, bad)
-        for (links, loss), u in zip(self._lossy, losses, strict=True):
+        rng, usable = self.rng, self._usable
+        unsent = [self._by_sender[a] for a, f, s in self._agent_faults if f <= k < s]
+        faulted = [on for on, f, s in self._link_faults if f <= k < s]
+        for c, ((a, b), medium) in enumerate(zip(self.ranges, self.media, strict=True)):
+            lat = medium.latency
+            drawn = not lat.constant and lat.per == "message"
+            if drawn:
+                u = rng.random(out=self._latency[a:b])
+                out = lat.sample(u)
+                if out is not u:
+                    u[...] = out
+                self._delays(a, b)
+            silent = [links[(links >= a) & (links < b)] - a for links in unsent]
+            silent = [x for x in silent if x.size]
+            lost = [on[(on >= a) & (on < b)] - a for on in faulted]
+            loss = medium.loss
             if isinstance(loss, GilbertElliott):
-                lost[links] |= u < np.where(self._bad[links], loss.loss_bad, loss.loss_good)
-            else:
-                lost[links] |= u < loss.p
-        usable = k + delays_capped(latency, self.dt, self.iterations)
-        if self._fifo.any():
-            fifo = self._fifo & sending & ~lost
-            usable[fifo] = np.maximum(usable[fifo], self._last[fifo])
-            self._last[fifo] = usable[fifo]
-        usable[lost] = LOST
-        usable[~sending] = NOT_SENT
-        sends = self.sends = Sends(k, usable, latency)
-        self.log.sent(k, usable, latency, self.channel)
+                step, u = rng.random(b - a), rng.random(b - a)
+                bad = self._bad[a:b]
+                moved = np.where(bad, step >= loss.bad_to_good, step < loss.good_to_bad)
+                for mine in silent:  # a chain steps once per message sent
+                    moved[mine] = bad[mine]
+                bad[:] = moved
+                lost.append(np.flatnonzero(u < np.where(bad, loss.loss_bad, loss.loss_good)))
+            elif isinstance(loss, Bernoulli) and loss.p > 0:
+                lost.append(bernoulli_positions(rng, b - a, loss.p))
+            if self._dither is not None and self._dithered[a]:
+                self._dither[a:b] = rng.random((b - a, self.dim))
+            self._settle(k, c, a, b, drawn, [x for x in lost if x.size], silent)
+        sends = self.sends = Sends(k, usable, self._latency)
         return sends
 
-    def carry(self, slots: np.ndarray, values: np.ndarray) -> np.ndarray:
-        """What the messages on ``slots`` carry, for the sent values ``(len(slots), dim)``.
+    def _settle(
+        self,
+        k: int,
+        c: int,
+        a: int,
+        b: int,
+        drawn: bool,
+        lost: list[np.ndarray],
+        silent: list[np.ndarray],
+    ) -> None:
+        """Channel ``c``'s usable iterations at ``k``, fifo hold, losses; then count them."""
+        seg = self.usable_of(a, b)
+        np.add(self._delay[a:b], k, out=seg)
+        ok: np.ndarray | bool = True
+        n_lost = n_silent = 0
+        if lost or silent:
+            ok = np.ones(b - a, dtype=bool)
+            for x in silent:
+                ok[x] = False
+            n_silent = (b - a) - int(np.count_nonzero(ok))
+            for x in lost:
+                ok[x] = False
+            n_lost = (b - a) - n_silent - int(np.count_nonzero(ok))
+        fifo = self.media[c].order == "fifo"
+        if fifo:
+            last = self._last[a:b]
+            np.maximum(seg, last, out=seg, where=ok)
+            np.copyto(last, seg, where=ok)
+        seconds = self._latency[a:b]
+        if ok is True:
+            if drawn or fifo or c not in self._stats:
+                hist = np.bincount(seg - k if fifo else self._delay[a:b])
+                stats = (float(seconds.sum()), float(seconds.min()), float(seconds.max()))
+                if not (drawn or fifo):
+                    self._stats[c] = (stats, hist)
+            else:
+                stats, hist = self._stats[c]
+        else:
+            for x in lost:
+                seg[x] = LOST
+            for x in silent:
+                seg[x] = NOT_SENT
+            if fifo:
+                hist = np.bincount(seg[ok] - k, minlength=1)
+            else:
+                hist = np.bincount(self._delay[a:b])
+                hist -= np.bincount(self._delay[a:b][~ok], minlength=hist.size)
+            stats = (
+                float(seconds.sum(where=ok)),
+                float(seconds.min(where=ok, initial=np.inf)),
+                float(seconds.max(where=ok, initial=-np.inf)),
+            )
+        self.log.record(k, c, (b - a) - n_silent, n_lost, stats, hist)
+
+    def usable_of(self, a: int, b: int) -> np.ndarray:
+        """The view of the usable buffer over links ``[a, b)``."""
+        return self._usable[a:b]
+
+    def _delays(self, a: int, b: int) -> None:
+        """``_delay[a:b]`` from ``_latency[a:b]``, in place."""
+        scratch = tuple(x[a:b] for x in self._scratch)
+        delays_capped(self._latency[a:b], self.dt, self.iterations, self._delay[a:b], scratch)
+
+    def carry(self, links: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """What the messages on ``links`` (stream order) carry, for the sent ``values``.
 
         Quantized where the link's medium says so, with the dither draws of
-        the last :meth:`draw`; ``values`` itself is never modified.
+        the last :meth:`draw`; ``values``, shape ``(len(links), dim)``, is never modified.
         """
         if not self._quantized:
             return values
-        step = self._step[slots]
+        step = self._step[links]
         on = np.flatnonzero(step > 0)
         if not on.size:
             return values
@@ -263,11 +339,31 @@ class Stream:
         s = step[on][:, None]
         scaled = out[on] / s
         rounded = np.rint(scaled)
-        dither = np.flatnonzero(self._dithered[slots[on]])
+        dither = np.flatnonzero(self._dithered[links[on]])
         if dither.size:
             assert self._dither is not None, "draw() comes before carry()"
             low = np.floor(scaled[dither])
-            u = self._dither[self._dither_row[slots[on[dither]]]]
+            u = self._dither[links[on[dither]]]
             rounded[dither] = low + (u < scaled[dither] - low)
         out[on] = s * rounded
         return out
+
+
+def bernoulli_positions(rng: np.random.Generator, n: int, p: float) -> np.ndarray:
+    """Which of ``n`` independent Bernoulli(``p``) trials succeed, sorted.
+
+    For ``p <= 1/4`` from the geometric gaps between successes (about ``n p``
+    draws), else from ``n`` uniforms; both exact.
+    """
+    if p >= 1.0:
+        return np.arange(n)
+    if p > 0.25:
+        return np.flatnonzero(rng.random(n) < p)
+    parts, at = [], -1
+    chunk = int(n * p + 4.0 * np.sqrt(n * p) + 16)
+    while True:
+        hits = at + np.cumsum(rng.geometric(p, size=chunk))
+        parts.append(hits[hits < n])
+        if hits[-1] >= n:
+            return np.concatenate(parts)
+        at = int(hits[-1])

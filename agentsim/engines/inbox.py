@@ -51,6 +51,7 @@ class Inboxes:
         self.sender = np.fromiter((j for s in senders for j in s), dtype=int, count=counts.sum())
         self.state = np.array(initial[self.sender], dtype=float).reshape(-1, initial.shape[1])
         self.sent = np.full(self.sender.size, NEVER, dtype=np.int64)
+        self.taken = np.full(self.sender.size, NEVER, dtype=np.int64)  # iteration of the last take
         # Each link as one sortable key, receiver * N + sender, for vectorised lookups.
         keys = np.repeat(np.arange(counts.size), counts) * counts.size + self.sender
         self._by_key = np.argsort(keys, kind="stable")
@@ -86,18 +87,24 @@ class Inboxes:
         """View of the send iterations of ``receiver``'s slots."""
         return self.sent[self.offsets[receiver] : self.offsets[receiver + 1]]
 
-    def deliver(self, slots: np.ndarray, sent: int, values: np.ndarray) -> np.ndarray:
-        """Messages sent at iteration ``sent`` reach ``slots``; keep each one fresher than held.
+    def deliver(self, k: int, slots: np.ndarray, sent: int, values: np.ndarray) -> int:
+        """Messages sent at ``sent`` become usable at ``k`` on ``slots``: each takes the fresher.
 
-        ``values``: shape ``(len(slots), dim)``.  Returns which were fresher
-        (the others are stale and discarded).  Deliveries of one iteration
-        must come in send order (a later send of a slot is always fresher).
+        ``values``: shape ``(len(slots), dim)``.  A slot takes a message fresher
+        than the one it holds; deliveries of one iteration come in send order,
+        so of several messages usable at ``k`` on one slot it ends with the
+        freshest.  Returns how many messages this delivery adds to the taken
+        ones: a slot's take at ``k`` that replaces another take at ``k`` adds
+        nothing (the replaced one was never used: it is stale, as every
+        message not taken is; :mod:`agentsim.channels.report`).
         """
         fresher = self.sent[slots] < sent
         kept = slots[fresher]
+        again = int(np.count_nonzero(self.taken[kept] == k))
         self.sent[kept] = sent
+        self.taken[kept] = k
         self.state[kept] = values[fresher]
-        return fresher
+        return kept.size - again
 
 
 class Rule:
@@ -114,10 +121,22 @@ class Rule:
         The algorithm's terms (:mod:`agentsim.algorithms.terms`).
     inboxes : Inboxes
         Laid out for ``update.senders()``; the channels deliver into it.
+    column : numpy.ndarray of int, optional
+        Where each inbox slot's value is in ``state`` (a permutation of the
+        slots); None: slot order, ``state = inboxes.state``.
+    state : numpy.ndarray, shape (slots, dim), optional
+        The values the update reads, in ``column`` order (read at every update).
     """
 
-    def __init__(self, update: LinearUpdate, inboxes: Inboxes):
+    def __init__(
+        self,
+        update: LinearUpdate,
+        inboxes: Inboxes,
+        column: np.ndarray | None = None,
+        state: np.ndarray | None = None,
+    ):
         self.inboxes = inboxes
+        self.source = inboxes.state if state is None else state
         n, slots = update.n_agents, inboxes.sender.size
         heard: list[tuple[np.ndarray | None, list]] = []
         for message in update.messages:
@@ -125,6 +144,8 @@ class Rule:
             for m in message.matrices:
                 c = sp.coo_array(m)
                 at_slot = inboxes.slots(c.row, c.col)
+                if column is not None:
+                    at_slot = column[at_slot]
                 matrices.append(sparse(c.row, at_slot, c.data, n, slots))
             _join(heard, message.at, matrices)
         own: dict[int, list[tuple[np.ndarray | None, list]]] = {}
@@ -136,7 +157,7 @@ class Rule:
     def update(self, k: int, history: np.ndarray) -> np.ndarray:
         """``x(k+1)`` of every agent, shape ``(N, dim)``; reads, never writes, ``history``."""
         ring = history.shape[0]
-        state = self.inboxes.state
+        state = self.source
         new = None
         for product in self.heard:
             if product.full and new is None:

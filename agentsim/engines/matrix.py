@@ -40,7 +40,7 @@ from agentsim.engines.base import (
     link_stream,
     usable_delays,
 )
-from agentsim.engines.inbox import Inboxes, Rule
+from agentsim.engines.inbox import NEVER, Inboxes, Rule
 from agentsim.engines.trace import Chunks, Pattern
 from agentsim.model import Model
 from agentsim.result import Result
@@ -93,12 +93,13 @@ def run(model: Model, sink: Sink | None = None, trace: bool = False) -> Result:
 
 
 def run_links(model: Model, sink: Sink | None = None, trace: bool = False) -> Result:
-    """Simulate ``model`` over drawn channels, vectorised: every link's inbox, no events.
+    """Simulate ``model`` over drawn channels, vectorised: every link's held message, no events.
 
     Each iteration ``k``: draw the links' sends (:meth:`~agentsim.channels.stream.Stream.draw`),
-    file each message under the iteration it becomes usable, deliver those due
-    at ``k`` in send order, update every agent from its inbox and history, and
-    keep the state of the agents that are down.
+    file each message under the iteration it becomes usable (:class:`Arrivals`),
+    let every link take the freshest message usable at ``k`` if it is fresher
+    than the one it holds, update every agent from what its links hold and its
+    own history, and keep the state of the agents that are down.
     """
     recorder = Recorder(model, "matrix", sink)
     recorder.record(0, model.initial)
@@ -106,26 +107,28 @@ def run_links(model: Model, sink: Sink | None = None, trace: bool = False) -> Re
     update = model.algorithm.update(model, delays)
     inboxes = Inboxes(update.senders(), before_start(model))
     stream = link_stream(model, update, inboxes)
-    rule = Rule(update, inboxes)
+    held = inboxes.state[stream.slot]  # what each link holds, in stream order
+    held_sent = np.full(held.shape[0], NEVER, dtype=np.int64)
+    rule = Rule(update, inboxes, column=stream.link_of_slot, state=held)
     ring = delays.ring
     history = history_ring(model, ring)
     chunks = Chunks(stream.channel, stream.sender, stream.receiver, model.dim) if trace else None
     horizon = model.iterations
-    links = np.arange(stream.sender.size)
-    pending: dict[int, list[tuple[int, np.ndarray, np.ndarray]]] = {}
+    arrivals = [
+        Arrivals(a, b, bound, model.dim, horizon)
+        for (a, b), bound in zip(stream.ranges, stream.bound, strict=True)
+    ]
+    everyone = np.arange(held.shape[0])
     for k in range(horizon):
         x = history[k % ring]
         sends = stream.draw(k)
-        slots = links if not stream.frozen_agents.size else np.flatnonzero(sends.usable != NOT_SENT)
-        values = stream.carry(slots, x[stream.sender[slots]])
-        usable = sends.usable[slots]
+        values = stream.carry(everyone, x[stream.sender])
         if chunks is not None:
-            chunks.add(slots, k, usable, values)
-        for u, part in by_arrival(usable, horizon):
-            pending.setdefault(u, []).append((k, slots[part], values[part]))
-        for sent, due, carried in pending.pop(k, ()):
-            fresher = inboxes.deliver(due, sent, carried)
-            stream.log.delivered(k, stream.channel[due], fresher)
+            sent = np.flatnonzero(sends.usable != NOT_SENT)
+            chunks.add(sent, k, sends.usable[sent], values[sent])
+        for c, arrival in enumerate(arrivals):
+            arrival.post(k, sends.usable, values)
+            stream.log.taken(k, c, arrival.take(k, held, held_sent))
         new = rule.update(k, history)
         down = stream.down(k)
         if down.size:
@@ -136,6 +139,90 @@ def run_links(model: Model, sink: Sink | None = None, trace: bool = False) -> Re
     return recorder.result(
         totals(reports), None if chunks is None else chunks.trace(), channels=reports
     )
+
+
+#: Arrival iterations an :class:`Arrivals` ring covers at most (a power of two);
+#: longer delays wait in a dict.
+DEPTH = 64
+
+
+class Arrivals:
+    """The messages in flight on one channel's links ``[a, b)`` (stream order).
+
+    Row ``u % depth`` of ``newest`` holds, per link, the newest send iteration
+    that becomes usable at ``u`` (-1: none) and the same row of ``values``
+    what that message carries: sends come in order, so a later one arriving
+    at the same ``u`` overwrites an earlier one.  ``depth`` is a power of two
+    above the channel's longest delay (at most :data:`DEPTH`); a message with
+    a longer delay waits in :attr:`late` with its value.
+
+    Parameters
+    ----------
+    a, b : int
+        The channel's links.
+    bound : int
+        Its longest possible delay, iterations.
+    dim : int
+    horizon : int
+        Messages usable at or after it are never filed.
+    """
+
+    def __init__(self, a: int, b: int, bound: int, dim: int, horizon: int):
+        self.a, self.b, self.horizon = a, b, horizon
+        depth = min(1 << int(bound).bit_length(), DEPTH)
+        self.depth, self.mask = depth, depth - 1
+        n = b - a
+        # one more row: where lost and unsent messages are filed, never read
+        self.newest = np.full((depth + 1, n), -1, dtype=np.int64)
+        self.values = np.zeros((depth + 1, n, dim))
+        self.late: dict[int, list[tuple[np.ndarray, int, np.ndarray]]] = {}
+        self._columns = np.arange(n, dtype=np.int64)
+        self._flat = np.empty(n, dtype=np.int64)
+
+    def post(self, k: int, usable: np.ndarray, values: np.ndarray) -> None:
+        """File the messages sent at ``k`` (``usable``, ``values``: every link's)."""
+        a, b, depth = self.a, self.b, self.depth
+        u, v = usable[a:b], values[a:b]
+        newest, carried = self.newest.reshape(-1), self.values.reshape(-1, v.shape[1])
+        if u.size and int(u.max()) < min(self.horizon, k + depth):
+            flat = np.bitwise_and(u, self.mask, out=self._flat)
+            np.copyto(flat, depth, where=u < 0)
+            flat *= u.size
+            flat += self._columns
+            newest[flat] = k
+            carried[flat] = v
+            self.newest[depth] = -1
+            return
+        on = np.flatnonzero((u >= 0) & (u < self.horizon))
+        near = on[u[on] < k + depth]
+        flat = (u[near] & self.mask) * u.size + near
+        newest[flat] = k
+        carried[flat] = v[near]
+        self.newest[depth] = -1
+        far = on[u[on] >= k + depth]
+        for when, part in by_arrival(u[far], self.horizon):
+            self.late.setdefault(when, []).append((far[part], k, v[far[part]]))
+
+    def take(self, k: int, held: np.ndarray, held_sent: np.ndarray) -> int:
+        """Every link takes its freshest message usable at ``k``, if fresher than what it
+        holds (``held``, ``held_sent``: every link's); returns how many links took one."""
+        a, b = self.a, self.b
+        row, carried = self.newest[k & self.mask], self.values[k & self.mask]
+        mine, mine_sent = held[a:b], held_sent[a:b]
+        took = np.zeros(b - a, dtype=bool) if k in self.late else None
+        for links, sent, values in self.late.pop(k, ()):  # older than every ring entry
+            fresher = sent > mine_sent[links]
+            mine[links[fresher]] = values[fresher]
+            mine_sent[links[fresher]] = sent
+            assert took is not None
+            took[links[fresher]] = True
+        fresh = row > mine_sent
+        np.copyto(mine, carried, where=fresh[:, None])
+        np.copyto(mine_sent, row, where=fresh)
+        row.fill(-1)
+        if took is None:
+            return int(np.count_nonzero(fresh))
+        return int(np.count_nonzero(took | fresh))
 
 
 def totals(reports) -> dict[str, int]:

@@ -61,12 +61,13 @@ class LinkChannel(Channel):
         super().__init__(env, name, latency, delay, inboxes, receivers, horizon)
         self.stream = stream
         self.chunks = chunks
+        self.index = stream.names.index(name)
+        self._links = stream.link_of_slot[self._slots]  # each route slot's stream link
         self._outgoing: list[Message] = []
+        self._senders = np.array(self._order, dtype=np.int64)  # the usual batch, in order
 
     def send(self, message: Message) -> None:
         """Take ``message`` for this iteration's dispatch (scheduled by the first one)."""
-        if message.sender not in self._fanout:
-            raise KeyError(f"channel {self.name!r} has no route from agent {message.sender}")
         if not self._outgoing:
             Delivery(self.env, 0, self._dispatch)
         self._outgoing.append(message)
@@ -81,22 +82,30 @@ class LinkChannel(Channel):
         draws = self.stream.sends
         assert draws is not None and draws.sent == k, "the stream draws before the sends"
         index = np.fromiter((m.sender for m in batch), dtype=np.int64, count=len(batch))
-        counts = self._count[index]
-        owner = np.repeat(np.arange(len(batch)), counts)
-        first = np.cumsum(counts) - counts
-        slots = self._slots[self._start[index][owner] + np.arange(owner.size) - first[owner]]
+        if index.size == self._senders.size and np.array_equal(index, self._senders):
+            slots, links = self._slots, self._links
+            owner = self._owner
+        else:
+            counts = self._count[index]
+            if not counts.all():
+                sender = int(index[np.flatnonzero(counts == 0)[0]])
+                raise KeyError(f"channel {self.name!r} has no route from agent {sender}")
+            owner = np.repeat(np.arange(len(batch)), counts)
+            first = np.cumsum(counts) - counts
+            route = self._start[index][owner] + np.arange(owner.size) - first[owner]
+            slots, links = self._slots[route], self._links[route]
         states = np.concatenate([m.state for m in batch]).reshape(len(batch), -1)[owner]
-        usable = draws.usable[slots]
+        usable = draws.usable[links]
         if (usable == NOT_SENT).any():
             raise RuntimeError(f"channel {self.name!r}: a message from an agent that is down")
-        values = self.stream.carry(slots, states)
+        values = self.stream.carry(links, states)
         if self.chunks is not None:
-            self.chunks.add(slots, k, usable, values)
+            self.chunks.add(links, k, usable, values)
         env = self.env
         for u, part in by_arrival(usable, self.horizon or 0):
             arrive = partial(self._arrive, slots[part], k, values[part])
             Delivery(env, u - k, arrive)
 
     def _arrive(self, slots: np.ndarray, sent: int, values: np.ndarray, event: Delivery) -> None:
-        fresher = self.inboxes.deliver(slots, sent, values)
-        self.stream.log.delivered(int(self.env.now), self.stream.channel[slots], fresher)
+        k = int(self.env.now)
+        self.stream.log.taken(k, self.index, self.inboxes.deliver(k, slots, sent, values))
