@@ -449,3 +449,76 @@ def test_executor_did_you_mean(work, capsys, no_simulation):
         "--executor",
         "local",
     )
+
+
+# --- 8. channel keys, [[faults]] and initial.history ------------------------------------------
+
+UNIFORM_SET = 'leaders.latency={dist="uniform",low=5.0,high=15.0}'
+
+
+@pytest.mark.parametrize("command", ["check", "run", "sweep", "compare"])
+@pytest.mark.parametrize(
+    ("overrides", "fragments"),
+    [
+        (['leaders.latency={dist="uniform",low=5.0,high=1.0}'], ["leaders.latency.high = 1.0"]),
+        (['leaders.latency={dist="uniform",low=nan,high=1.0}'], ["leaders.latency.low = nan"]),
+        ([UNIFORM_SET, "leaders.latency.max=2"], ["leaders.latency.max = 2", "least latency"]),
+        (['leaders.latency={dist="gamma"}'], ['leaders.latency.dist = "gamma"', '"uniform"']),
+        (
+            ['clusters.latency={dist="empirical",values=[1,2],weights=[0,0]}'],
+            ["clusters.latency.weights = [0, 0]"],
+        ),
+        (
+            ['clusters.latency={dist="empirical",values=[1,2],weights=[1,-1]}'],
+            ["clusters.latency.weights[1] = -1"],
+        ),
+        (['clusters.latency={dist="empirical",values=[]}'], ["clusters.latency.values = []"]),
+        (["leaders.loss=1.5"], ["leaders.loss = 1.5", "[0, 1]"]),
+        (['leaders.loss={model="bursty"}'], ['leaders.loss.model = "bursty"', "gilbert_elliott"]),
+        (["leaders.quantize=-1"], ["leaders.quantize = -1"]),
+        (['leaders.quantize={step=1,mode="up"}'], ['leaders.quantize.mode = "up"', '"dither"']),
+        (["clusters.order=lifo"], ['clusters.order = "lifo"', '"fifo"']),
+        ([UNIFORM_SET, "leaders.latency.hihg=3"], ["leaders.latency.hihg", 'did you mean "high"']),
+        (["leaders.latency.high=3"], ["leaders.latency.high", "is 3.0, not a table"]),
+        (["faults=[{agent=1,link=[0,1],start=0}]"], ["faults[0].link", "exactly one"]),
+        (["faults=[{agent=1,start=3,end=3}]"], ["faults[0].end = 3", "greater than"]),
+        (["faults=[{agent=8,start=0}]"], ["faults[0].agent = 8", "agents are 0..7"]),
+        (["faults=[{link=[1,6],start=0}]"], ["faults[0].link = [1, 6]", "not a link"]),
+        (["initial.history=zeros"], ['initial.history = "zeros"', 'did you mean "zero"']),
+    ],
+)
+def test_bad_channel_values_are_one_line_naming_set_and_the_key(
+    work, capsys, no_simulation, command, overrides, fragments
+):
+    sets = [arg for override in overrides for arg in ("--set", override)]
+    argv = [command, "tiny.toml", *sets]
+    if command in ("sweep", "compare"):
+        argv += ["--vary", "seed=1,2", "--jobs", "1"]
+    line = unchanged_refusal(capsys, work, argv, "--set: ", *fragments)
+    assert "Traceback" not in line
+
+
+@pytest.mark.parametrize(
+    "case",
+    [
+        "leaders.loss",
+        "clusters.loss",
+        "leaders.quantize",
+        "clusters.quantize",
+        f"leaders.latency.high {UNIFORM_SET}",
+        f"leaders.latency.low {UNIFORM_SET}",
+        'leaders.latency.sigma leaders.latency={dist="lognormal",median=1,sigma=1}',
+    ],
+)
+def test_every_channel_number_at_its_extremes_is_checked_or_refused_in_one_line(work, capsys, case):
+    key, *needs = case.split()
+    context = [arg for need in needs for arg in ("--set", need)]
+    for value in EXTREMES:
+        argv = ["check", "tiny.toml", *context, "--set", f"{key}={value}"]
+        status = main(argv)
+        err = capsys.readouterr().err
+        assert status in (0, 2), (argv, err)
+        assert all(line.startswith("agentsim: ") for line in err.splitlines()), (argv, err)
+        if status == 2:
+            errors = [line for line in err.splitlines() if "error:" in line]
+            assert len(errors) == 1 and key.split(".")[0] in errors[0], (argv, err)

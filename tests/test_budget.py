@@ -225,3 +225,50 @@ def test_geometric_edges_are_estimated_above_real_draws_but_not_far(size, radius
     drawn = max(g.number_of_edges() for g in model.network.follower_graphs)
     estimated = budget._follower_edges(s, size - 1, 0)
     assert drawn <= estimated <= 1.5 * drawn
+
+
+# Latency distributions
+
+
+def test_the_longest_latency_is_the_bound_or_the_nominal():
+    from agentsim.channels.spec import Constant, Empirical, Exponential, Latency, Lognormal, Uniform
+
+    assert budget.longest_latency(Latency(Constant(4.0))) == 4.0
+    assert budget.longest_latency(Latency(Uniform(5.0, 15.0))) == 15.0
+    assert budget.longest_latency(Latency(Uniform(5.0, 15.0), max=12.0)) == 12.0
+    assert budget.longest_latency(Latency(Empirical((1.0, 9.0, 30.0), (1.0, 1.0, 0.0)))) == 9.0
+    assert budget.longest_latency(Latency(Exponential(1.0, 2.0))) == 3.0  # unbounded: nominal
+    assert budget.longest_latency(Latency(Exponential(1.0, 2.0), max=40.0)) == 40.0
+    assert budget.longest_latency(Latency(Lognormal(2.0, 1.0), nominal_seconds=2.0)) == 2.0
+
+
+def test_a_distribution_counts_with_its_longest_latency():
+    uniform = 'leaders.latency={dist="uniform",low=5,high=15}'
+    jitter = {p.name: p for p in budget.estimate(scenario(uniform), "des").parts}
+    constant = {p.name: p for p in budget.estimate(scenario("leaders.latency=15"), "des").parts}
+    assert jitter["history"].bytes == constant["history"].bytes
+    assert jitter["messages"].bytes == constant["messages"].bytes
+    assert jitter["messages"].key == "leaders.latency"
+    assert jitter["messages"].value == {
+        "dist": "uniform",
+        "low": 5.0,
+        "high": 15.0,
+        "per": "message",
+    }
+    # A nominal beyond every draw: the delayed self term still needs that much history.
+    far = 'leaders.latency={dist="uniform",low=5,high=15,nominal=40}'
+    history = {p.name: p for p in budget.estimate(scenario(far), "des").parts}["history"]
+    assert history.bytes > constant["history"].bytes
+
+
+def test_a_distribution_warns_only_when_even_its_shortest_delay_is_too_long():
+    s = scenario('leaders.latency={dist="uniform",low=20,high=80}', "time.iterations=50")
+    assert budget.horizon_warnings(s) == []
+    s = scenario('leaders.latency={dist="uniform",low=50,high=80}', "time.iterations=50")
+    assert budget.horizon_warnings(s) == [
+        '--set: leaders.latency = { dist = "uniform", low = 50.0, high = 80.0, per = "message" }: '
+        "a shortest delay of 50 iterations (dt = 1 s) is not less than time.iterations = 50: "
+        "no leader message arrives before the end of the run"
+    ]
+    lognormal = 'leaders.latency={dist="lognormal",median=500,sigma=1}'
+    assert budget.horizon_warnings(scenario(lognormal, "time.iterations=50")) == []

@@ -222,3 +222,127 @@ def test_bare_words_in_set_stay_strings():
     )
     assert apply_overrides(BASE, ["description=two words"])["description"] == "two words"
     assert apply_overrides(BASE, ["description="])["description"] == ""
+
+
+# --- channel keys, nested tables and [[faults]] ----------------------------------------------
+
+UNIFORM = {"dist": "uniform", "low": 5.0, "high": 15.0}
+
+
+def test_channel_keys_can_be_set_whole():
+    s = parse_scenario(
+        BASE,
+        overrides=[
+            'leaders.latency={dist="uniform",low=5.0,high=15.0}',
+            "leaders.loss=0.1",
+            "clusters.order=fifo",
+            'clusters.quantize={step=0.5,mode="dither"}',
+            'initial.history="zero"',
+            "faults=[{agent=1,start=2},{link=[0,1],start=3,end=4}]",
+        ],
+    )
+    assert s.leaders.latency == 10.0 and s.leaders.medium.loss.p == 0.1
+    assert {m.order for m in s.clusters.media} == {"fifo"}
+    assert {m.quantize.mode for m in s.clusters.media} == {"dither"}
+    assert s.initial.history == "zero" and len(s.faults) == 2
+    assert parse_scenario(BASE, overrides=["initial.history=zero"]).initial.history == "zero"
+
+
+def test_a_key_inside_a_table_of_the_file_can_be_set():
+    data = with_({"leaders.latency": UNIFORM})
+    s = parse_scenario(data, overrides=["leaders.latency.high=20"])
+    assert s.leaders.latency == 12.5
+    assert data["leaders"]["latency"]["high"] == 15.0  # the file's own data is untouched
+    per = parse_scenario(data, overrides=["leaders.latency.per=link"]).leaders.medium
+    assert per.latency.per == "link"
+    # ... or inside a table an earlier override set.
+    s = parse_scenario(BASE, overrides=["leaders.loss={model='gilbert_elliott'}", *GE_KEYS])
+    assert s.leaders.medium.loss.bad_to_good == 0.5
+
+
+GE_KEYS = ["leaders.loss.good_to_bad=0.1", "leaders.loss.bad_to_good=0.5"]
+
+
+def test_a_new_dist_drops_the_keys_of_the_old_one():
+    data = with_({"leaders.latency": {**UNIFORM, "max": 14.0}})
+    s = parse_scenario(
+        data, overrides=["leaders.latency.dist=exponential", "leaders.latency.mean=3"]
+    )
+    assert s.leaders.medium.latency.dist.mean == 3.0 and s.leaders.medium.latency.max == 14.0
+    fails(
+        data,
+        "case.toml: leaders.latency.mean: is required",
+        overrides=["leaders.latency.dist=exponential"],
+    )
+
+
+@pytest.mark.parametrize(
+    ("data", "override", "message"),
+    [
+        (
+            BASE,
+            "leaders.latency.high=20",
+            "--set: leaders.latency.high = 20: cannot be set: leaders.latency is not given; "
+            "set leaders.latency={ ... }",
+        ),
+        (
+            with_({"leaders.latency": 10.0}),
+            "leaders.latency.high=20",
+            "--set: leaders.latency.high = 20: cannot be set: leaders.latency is 10.0, not a "
+            "table; set leaders.latency={ ... }",
+        ),
+        (
+            with_({"leaders.latency": UNIFORM}),
+            "leaders.latency.hihg=20",
+            '--set: leaders.latency.hihg = 20: unknown key in [leaders.latency]; allowed: "dist", '
+            '"low", "high", "shift", "mean", "median", "sigma", "values", "weights", "max", '
+            '"per", "nominal" (did you mean "high"?)',
+        ),
+        (
+            with_({"leaders.latency": UNIFORM}),
+            "leaders.latency.high=-3",
+            "--set: leaders.latency.high = -3: must be >= 0 (seconds)",
+        ),
+        (
+            with_({"leaders.latency": UNIFORM}),
+            "leaders.latency.low=40",
+            f"{SRC}: leaders.latency.high = 15.0: must be >= leaders.latency.low = 40",
+        ),
+        (
+            BASE,
+            "leaders.graph.x=1",
+            "--set: leaders.graph.x = 1: leaders.graph is not a table; set leaders.graph=...",
+        ),
+        (
+            BASE,
+            "faults.agent=1",
+            "--set: faults.agent = 1: faults is not a table; set faults=...",
+        ),
+        (
+            BASE,
+            "faults=[{agent=1,start=5,end=5}]",
+            "--set: faults[0].end = 5: must be greater than faults[0].start = 5",
+        ),
+        (
+            BASE,
+            'leaders.latency={dist="uniform",low=5.0}',
+            "--set: leaders.latency.high: is required (a finite number >= 0 (seconds))",
+        ),
+        (
+            BASE,
+            "clusters.loss=[0.1,2,0]",
+            "--set: clusters.loss[1] = 2: must be in [0, 1]",
+        ),
+    ],
+)
+def test_channel_override_errors(data, override, message):
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(data, source=SRC, overrides=[override])
+    assert str(info.value) == message
+
+
+def test_origin_knows_nested_overrides():
+    data = with_({"leaders.latency": UNIFORM})
+    s = parse_scenario(data, SRC, ["leaders.latency.high=20", "faults=[{agent=1,start=0}]"])
+    assert s.origin("leaders.latency") == "--set" and s.origin("faults[0].agent") == "--set"
+    assert s.origin("leaders.latency.high") == "--set" and s.origin("clusters.latency") == SRC

@@ -34,6 +34,10 @@ from agentsim.config.scenario import (
 from agentsim.errors import ScenarioError
 from agentsim.network.topology import max_ring_neighbors
 
+#: The channel keys of a constant latency, rendered (with the latency itself).
+PLAIN_CHANNEL = {"order": "any", "loss": 0.0, "quantize": 0.0}
+CHANNEL = ("latency", "order", "loss", "quantize")
+
 FULL_TOML = """
 name = "full"
 description = "every key"
@@ -117,6 +121,7 @@ def test_full_file_round_trip(tmp_path):
         "period": 4,
         "weights": "paper",
         "latency": 10.0,
+        **PLAIN_CHANNEL,
     }
 
 
@@ -205,7 +210,7 @@ def test_to_dict_defaults_are_filled_in_and_only_applicable_params():
         "beta": 0.1,
         "self_term": "delayed",
     }
-    assert d["initial"] == {"dim": 1, "low": -4.0, "high": 4.0}
+    assert d["initial"] == {"dim": 1, "low": -4.0, "high": 4.0, "history": "initial"}
     assert d["clusters"] == {
         "count": 3,
         "sizes": [4, 4, 4],
@@ -213,8 +218,15 @@ def test_to_dict_defaults_are_filled_in_and_only_applicable_params():
         "neighbors": 2,
         "weights": "metropolis",
         "latency": [0.0, 0.0, 0.0],
+        **{k: [v] * 3 for k, v in PLAIN_CHANNEL.items()},
     }
-    assert d["leaders"] == {"graph": "complete", "weights": "metropolis", "latency": 0.0}
+    assert d["leaders"] == {
+        "graph": "complete",
+        "weights": "metropolis",
+        "latency": 0.0,
+        **PLAIN_CHANNEL,
+    }
+    assert "faults" not in d
     assert d["metrics"] == {"tolerance": 0.001}
     geo = parse_scenario(with_({"clusters.graph": "geometric"})).to_dict()["clusters"]
     assert geo["radius"] == 0.3 and geo["max_tries"] == 100 and "neighbors" not in geo
@@ -324,6 +336,78 @@ def pair_lists(n: int) -> st.SearchStrategy[list[list[int]]]:
 
 
 @st.composite
+def latencies(draw) -> float | dict:
+    """A latency as a file may give it: seconds, or any distribution table."""
+    seconds = finite(0, 100)
+    dist = draw(st.sampled_from(["number", "uniform", "exponential", "lognormal", "empirical"]))
+    if dist == "number":
+        return draw(seconds)
+    table: dict = {"dist": dist}
+    if dist == "uniform":
+        low = draw(seconds)
+        table |= {"low": low, "high": low + draw(seconds)}
+    elif dist == "exponential":
+        table |= {"mean": draw(seconds)}
+        if draw(st.booleans()):
+            table["shift"] = draw(seconds)
+    elif dist == "lognormal":
+        table |= {"median": draw(finite(1e-3, 100)), "sigma": draw(finite(0, 3))}
+    else:
+        values = draw(st.lists(seconds, min_size=1, max_size=4))
+        table["values"] = values
+        if draw(st.booleans()):
+            more = st.lists(finite(0, 5), min_size=len(values) - 1, max_size=len(values) - 1)
+            table["weights"] = [1.0, *draw(more)]
+    if draw(st.booleans()):
+        table["max"] = 200.0
+    if draw(st.booleans()):
+        table["per"] = draw(st.sampled_from(["message", "link"]))
+    if draw(st.booleans()):
+        table["nominal"] = draw(seconds)
+    return table
+
+
+#: A loss: a probability or a Gilbert-Elliott table.
+LOSSES = finite(0, 1) | st.fixed_dictionaries(
+    {"model": st.just("gilbert_elliott"), "good_to_bad": finite(0, 1), "bad_to_good": finite(0, 1)},
+    optional={"loss_good": finite(0, 1), "loss_bad": finite(0, 1)},
+)
+#: A quantization: a step or a table.
+QUANTIZES = finite(0, 10) | st.fixed_dictionaries(
+    {"step": finite(0, 10)}, optional={"mode": st.sampled_from(["nearest", "dither"])}
+)
+ORDERS = st.sampled_from(["any", "fifo"])
+
+
+def channel_keys(draw, table: dict, count: int | None) -> None:
+    """Some channel keys into ``table``: one value, or one per cluster when ``count``."""
+    for key, values in (("latency", latencies()), ("order", ORDERS), ("loss", LOSSES)):
+        if draw(st.booleans()):
+            many = st.lists(values, min_size=count, max_size=count) if count else st.nothing()
+            table[key] = draw(values | many)
+    if draw(st.booleans()):
+        table["quantize"] = draw(QUANTIZES)
+
+
+@st.composite
+def faults(draw, n: int) -> list[dict]:
+    entries = []
+    for _ in range(draw(st.integers(0, 3))):
+        start = draw(finite(0, 100))
+        entry: dict = {"start": start}
+        if n >= 2 and draw(st.booleans()):
+            entry["link"] = draw(
+                st.lists(st.integers(0, n - 1), min_size=2, max_size=2, unique=True)
+            )
+        else:
+            entry["agent"] = draw(st.integers(0, n - 1))
+        if draw(st.booleans()):
+            entry["end"] = start + draw(finite(1e-3, 100))
+        entries.append(entry)
+    return entries
+
+
+@st.composite
 def scenario_data(draw) -> dict:
     count = draw(st.integers(1, 4))
     sizes = draw(st.lists(st.integers(1, 6), min_size=count, max_size=count))
@@ -356,6 +440,9 @@ def scenario_data(draw) -> dict:
     if leaders["graph"] in ("switching", "random"):
         leaders["period"] = draw(st.integers(1, 20))
     leaders["latency"] = draw(latency | st.integers(0, 30))
+    if draw(st.booleans()):
+        channel_keys(draw, clusters, count)
+        channel_keys(draw, leaders, None)
     n = sum(sizes)
     if draw(st.booleans()):
         low = draw(finite(-1e6, 1e6))
@@ -370,7 +457,11 @@ def scenario_data(draw) -> dict:
         dim = draw(st.integers(1, 3))
         row = st.lists(finite(-1e9, 1e9), min_size=dim, max_size=dim)
         initial = {"values": draw(st.lists(row, min_size=n, max_size=n))}
+    if draw(st.booleans()):
+        initial["history"] = draw(st.sampled_from(["initial", "zero"]))
+    extra = {"faults": draw(faults(n))} if draw(st.booleans()) else {}
     return {
+        **extra,
         "name": draw(st.text(min_size=1).filter(str.strip)),
         "description": draw(st.text()),
         "seed": draw(st.integers(0, 2**63 - 1)),
@@ -397,12 +488,10 @@ def test_to_dict_round_trip(data):
     again = parse_scenario(json.loads(text))
     assert again == s
     assert again.to_dict() == d
-    assert set(d["clusters"]) - {"count", "sizes", "graph", "weights", "latency"} == set(
+    assert set(d["clusters"]) - {"count", "sizes", "graph", "weights", *CHANNEL} == set(
         CLUSTER_GRAPHS[s.clusters.graph]
     )
-    assert set(d["leaders"]) - {"graph", "weights", "latency"} == set(
-        LEADER_GRAPHS[s.leaders.graph]
-    )
+    assert set(d["leaders"]) - {"graph", "weights", *CHANNEL} == set(LEADER_GRAPHS[s.leaders.graph])
     assert len(s.clusters.latency) == s.clusters.count == len(s.clusters.sizes)
     if s.initial.values is not None:
         assert len(s.initial.values) == s.n_agents
@@ -466,6 +555,10 @@ def test_excludes_is_one_mechanism_for_every_exclusive_key():
     assert set(scenario_module.EXCLUDES) == {
         *("clusters.graph", "leaders.graph", "clusters.size", "clusters.sizes"),
         *("initial.values", "initial.low", "initial.high", "algorithm.name"),
+        *("clusters.latency.dist", "leaders.latency.dist"),
+    }
+    assert set(scenario_module.EXCLUDES["leaders.latency.dist"]("exponential")) == {
+        *("low", "high", "median", "sigma", "values", "weights"),
     }
     assert set(scenario_module.EXCLUDES["algorithm.name"]("flat")) == {
         "gamma",

@@ -30,8 +30,10 @@ def test_schema_renders_the_resolved_scenario(path):
     parsed = scenario_keys.SCENARIO.parse(Context(path, frozenset()), "", data)
     rendered = scenario_keys.SCENARIO.render(parsed)
     expected = load_scenario(path).to_dict()
-    for section in ("time", "clusters", "leaders", "metrics", "sweep", "expect"):
-        assert rendered.get(section, {}) == expected.get(section, {}), section
+    for section in ("time", "initial", "clusters", "leaders", "metrics", "sweep", "expect"):
+        if section != "initial" or "values" not in data.get("initial", {}):
+            assert rendered.get(section, {}) == expected.get(section, {}), section
+    assert (rendered.get("faults") or []) == expected.get("faults", [])
     assert scenario_keys.SCENARIO.parse(Context(path, frozenset()), "", rendered) == parsed
 
 
@@ -60,8 +62,8 @@ MESSAGES = [
         {"nmae": "x"},
         'case.toml: nmae = "x": unknown key at the top level; allowed: "name", '
         '"description", "seed", "allow_assumption_violations", "time", "algorithm", '
-        '"initial", "clusters", "leaders", "metrics", "sweep", "expect" (did you mean '
-        '"name"?)',
+        '"initial", "clusters", "leaders", "faults", "metrics", "sweep", "expect" (did '
+        'you mean "name"?)',
     ),
     (
         {"clusters": {"count": 3}},
@@ -157,12 +159,12 @@ MESSAGES = [
         {"sweep": {"vary": ["leaders.latncy=1,2"]}},
         'case.toml: sweep.vary[0] = "leaders.latncy=1,2": leaders.latncy: unknown key in '
         '[leaders]; allowed: "graph", "edges", "graphs", "period", "p", "max_tries", '
-        '"weights", "latency" (did you mean "latency"?)',
+        '"weights", "latency", "order", "loss", "quantize" (did you mean "latency"?)',
     ),
     (
         {"sweep": {"vary": ["a=1"], "replicates": 0}},
         'case.toml: sweep.vary[0] = "a=1": a: unknown key at the top level; allowed: '
-        '"name", "description", "seed", "allow_assumption_violations", "time", '
+        '"name", "description", "seed", "allow_assumption_violations", "faults", "time", '
         '"algorithm", "initial", "clusters", "leaders", "metrics", "sweep", "expect"',
     ),
     (

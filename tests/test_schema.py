@@ -223,3 +223,17 @@ def test_table_not_a_table_and_duplicate_keys():
     assert error.problem == 'must be a table ([time]) with keys "dt"'
     with pytest.raises(ValueError, match="duplicate"):
         Table((Key("a", Bool()), Key("a", Bool())))
+
+
+def test_converted_parses_into_an_object_and_renders_back():
+    from agentsim.config.schema import Converted, inner_table
+
+    pair = Converted(ListOf(Integer()), lambda t: complex(*t), lambda z: [int(z.real), int(z.imag)])
+    assert pair.parse(CTX, "k", [1, 2]) == 1 + 2j and pair.render(3 + 4j) == [3, 4]
+    assert (
+        pair.what() == "a non-empty list of integers" and pair.describe() == pair.inner.describe()
+    )
+    per = PerCluster(Converted(Number(lo=0), lambda x: -x, lambda x: -x))
+    assert per.default_of(CTX, "k", 2.0, {"count": 2}) == (-2.0, -2.0)  # defaults are made too
+    assert inner_table(PerCluster(LATENCY)) is LATENCY.types[1]
+    assert inner_table(ArrayOf(FAULT)) is FAULT and inner_table(Number()) is None

@@ -124,3 +124,45 @@ def test_huge_ranges_are_refused_without_overflow(spec):
     with pytest.raises(ScenarioError, match=f"more than {MAX_VALUES}") as info:
         parse_spec(spec)
     assert len(str(info.value)) < 200
+
+
+def test_channel_keys_vary():
+    from agentsim.config.scenario import parse_scenario
+
+    base = {"name": "v", "clusters": {"count": 2, "size": 3}}
+    loss = parse_vary("leaders.loss=0,0.1,0.3")
+    assert loss.values == (0, 0.1, 0.3)
+    losses = [parse_scenario(base, overrides=o).leaders.medium.loss for _, o in product([loss])]
+    assert [x if x is None else x.p for x in losses] == [None, 0.1, 0.3]
+    tables = parse_vary(
+        'leaders.latency={dist="uniform",low=5,high=15},{dist="uniform",low=0,high=20}'
+    )
+    assert [v["high"] for v in tables.values] == [15, 20]
+    nominal = [parse_scenario(base, overrides=o).leaders.latency for _, o in product([tables])]
+    assert nominal == [10.0, 10.0]
+    history = parse_vary("initial.history=initial,zero")
+    assert [parse_scenario(base, overrides=o).initial.history for _, o in product([history])] == [
+        "initial",
+        "zero",
+    ]
+    base["leaders"] = {"latency": {"dist": "uniform", "low": 0.0, "high": 2.0}}
+    high = product([parse_vary("leaders.latency.high=2:6:2")])
+    assert [parse_scenario(base, overrides=o).leaders.latency for _, o in high] == [1.0, 2.0, 3.0]
+
+
+def test_a_sweep_table_may_vary_a_key_inside_a_table():
+    from agentsim.config.scenario import parse_scenario
+
+    data = {
+        "name": "v",
+        "clusters": {"count": 2, "size": 3},
+        "leaders": {"latency": {"dist": "uniform", "low": 0.0, "high": 2.0}},
+        "sweep": {"vary": ["leaders.latency.high=2:6:2", "leaders.quantize=0,0.1"]},
+    }
+    assert parse_scenario(data).sweep.vary == (
+        "leaders.latency.high=2:6:2",
+        "leaders.quantize=0,0.1",
+    )
+    data["sweep"]["vary"] = ["leaders.graph.high=2"]
+    with pytest.raises(ScenarioError, match=r"leaders\.graph is not a table"):
+        parse_scenario(data)

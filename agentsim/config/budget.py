@@ -14,6 +14,11 @@ network is drawn, so that ``agentsim check`` says what ``agentsim run`` would hi
 The estimate is deliberately rough (within a factor of about two) and errs high.
 Arrays are counted exactly; Python objects by the per-agent, per-edge and
 per-message constants below, measured with :mod:`tracemalloc`.
+
+A latency distribution counts with the longest a message can be in flight
+(:func:`longest_latency`: its bound, or ``max``, when finite, else its nominal
+latency); the horizon warnings use the shortest one, as they say that no
+message arrives.
 """
 
 from __future__ import annotations
@@ -26,6 +31,8 @@ from dataclasses import dataclass
 
 from agentsim.analysis.blocks import CHUNK_ENTRIES
 from agentsim.analysis.spectrum import DENSE_LIMIT
+from agentsim.channels.spec import Constant, Empirical, Latency, Uniform
+from agentsim.config.channel_keys import LATENCY
 from agentsim.config.scenario import Scenario
 from agentsim.delays import delay_iterations
 from agentsim.delays import iterations_text as _count
@@ -40,6 +47,7 @@ __all__ = [
     "check_scenario",
     "estimate",
     "horizon_warnings",
+    "longest_latency",
 ]
 
 #: Bytes of one float64 component of a state.
@@ -215,11 +223,42 @@ def _leader_edges(s: Scenario) -> int:
     return pairs  # random: over enough draws, any pair
 
 
+def longest_latency(latency: Latency) -> float:
+    """Seconds the estimate counts a message of ``latency`` in flight.
+
+    The greatest latency it can draw (a constant, a uniform's ``high``, the
+    largest empirical value, each clipped at ``max``; ``max`` alone for the
+    unbounded distributions) when finite, else the nominal latency.
+
+    >>> from agentsim.channels.spec import Exponential, Lognormal
+    >>> longest_latency(Latency(Uniform(5.0, 15.0))), longest_latency(Latency(Lognormal(2.0, 0.0)))
+    (15.0, 2.0)
+    >>> longest_latency(Latency(Exponential(1.0, 2.0), max=30.0))
+    30.0
+    """
+    dist = latency.dist
+    top = math.inf
+    if isinstance(dist, Constant):
+        top = dist.value
+    elif isinstance(dist, Uniform):
+        top = dist.high
+    elif isinstance(dist, Empirical):
+        top = max(v for v, w in zip(dist.values, dist.weights, strict=True) if w > 0)
+    bound = min(top, latency.max)
+    return bound if math.isfinite(bound) else latency.nominal
+
+
+def _delay(latency: Latency, dt: float, iterations: int) -> int:
+    """The delay a history must hold for: the longest latency, or the self term's nominal one."""
+    seconds = max(longest_latency(latency), latency.nominal)
+    return min(delay_iterations(seconds, dt), iterations)
+
+
 def _sizes(s: Scenario) -> _Sizes:
     c, it = s.clusters, s.time.iterations
     every = s.time.record_every
     recorded = it // every + 1 + (1 if it % every else 0)
-    capped = tuple(min(delay_iterations(lat, s.time.dt), it) for lat in c.latency)
+    capped = tuple(_delay(m.latency, s.time.dt, it) for m in c.media)
     edges = 0
     for (size, a), times in Counter(
         (size, a if c.graph == "edges" else 0) for a, size in enumerate(c.sizes)
@@ -232,7 +271,7 @@ def _sizes(s: Scenario) -> _Sizes:
         iterations=it,
         recorded=recorded,
         delays=capped,
-        leader_delay=min(delay_iterations(s.leaders.latency, s.time.dt), it),
+        leader_delay=_delay(s.leaders.medium.latency, s.time.dt, it),
         follower_edges=edges,
         leader_links=2 * _leader_edges(s),
     )
@@ -259,12 +298,12 @@ def _states_part(
 def _delay_key(s: Scenario, z: _Sizes) -> tuple[str, object]:
     """The latency key of the longest (capped) delay."""
     if z.leader_delay >= max(z.delays):
-        return "leaders.latency", s.leaders.latency
-    lat = s.clusters.latency
+        return "leaders.latency", LATENCY.render(s.leaders.medium.latency)
+    lat = [m.latency for m in s.clusters.media]
     if len(set(lat)) == 1:
-        return "clusters.latency", lat[0]
+        return "clusters.latency", LATENCY.render(lat[0])
     a = max(range(len(z.delays)), key=lambda i: z.delays[i])
-    return f"clusters.latency[{a}]", lat[a]
+    return f"clusters.latency[{a}]", LATENCY.render(lat[a])
 
 
 def _common_parts(s: Scenario, z: _Sizes) -> list[Part]:
@@ -448,24 +487,31 @@ def check_memory(scenario: Scenario, engine: str | None = None) -> Estimate:
 
 
 def horizon_warnings(scenario: Scenario) -> list[str]:
-    """One line per latency whose delay is at least the run's iterations (none arrives in time)."""
+    """One line per latency whose delay is at least the run's iterations (none arrives in time).
+
+    For a latency distribution, its shortest delay (nothing arrives only if even
+    that is too long).
+    """
     t = scenario.time
     out = []
-    entries = [("leaders.latency", scenario.leaders.latency, "leader")]
+    entries = [("leaders.latency", scenario.leaders.medium.latency, "leader")]
     c = scenario.clusters
-    if len(set(c.latency)) == 1:
-        entries.append(("clusters.latency", c.latency[0], "intra-cluster"))
+    lat = [m.latency for m in c.media]
+    if len(set(lat)) == 1:
+        entries.append(("clusters.latency", lat[0], "intra-cluster"))
     else:
-        entries += [(f"clusters.latency[{a}]", x, f"cluster {a}") for a, x in enumerate(c.latency)]
+        entries += [(f"clusters.latency[{a}]", x, f"cluster {a}") for a, x in enumerate(lat)]
     # Channels that carry nothing: no leader links with one cluster, none inside a lone leader.
     silent = {"leader": c.count < 2, "intra-cluster": max(c.sizes) < 2}
     silent |= {f"cluster {a}": size < 2 for a, size in enumerate(c.sizes)}
     for key, latency, links in entries:
-        d = delay_iterations(latency, t.dt)
+        d = delay_iterations(min(latency.dist.minimum, latency.max), t.dt)
         if d < t.iterations or silent[links]:
             continue
+        delay = "a delay" if latency.constant else "a shortest delay"
         out.append(
-            f"{scenario.origin(key)}: {key} = {toml_value(latency)}: a delay of {_count(d)} "
+            f"{scenario.origin(key)}: {key} = {toml_value(LATENCY.render(latency))}: "
+            f"{delay} of {_count(d)} "
             f"iterations (dt = {t.dt:g} s) is not less than time.iterations = "
             f"{t.iterations}: no {links} message arrives before the end of the run"
         )

@@ -19,7 +19,7 @@ import sys
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
-from agentsim.config.schema import ABSENT, REQUIRED, Key, Table
+from agentsim.config.schema import ABSENT, REQUIRED, ArrayOf, Converted, Key, Table, inner_table
 from agentsim.errors import toml_value
 
 __all__ = ["END", "START", "key_table", "main", "readme_block", "replace_block"]
@@ -58,21 +58,40 @@ def _row(name: str, key: Key, value: str) -> str:
     return "| " + " | ".join(_cell(c) for c in cells) + " |"
 
 
+def _inner_rows(name: str, key: Key, seen: set[int]) -> Iterator[str]:
+    """The rows of the keys of a table ``key`` may hold (a latency's), the first time only.
+
+    A later key holding the same table says so in its doc (``leaders.latency``).
+    """
+    inner = inner_table(key.type)
+    if inner is None or id(inner) in seen:
+        return
+    seen.add(id(inner))
+    kind = key.type.inner if isinstance(key.type, Converted) else key.type
+    prefix = f"{name}[i]" if isinstance(kind, ArrayOf) else name
+    for sub in inner.keys:
+        yield _row(f"{prefix}.{sub.name}", sub, sub.type.describe())
+
+
 def _rows(table: Table) -> Iterator[str]:
+    seen: set[int] = set()
     for key in table.keys:
         if not isinstance(key.type, Table):
             yield _row(key.name, key, key.type.describe())
+            yield from _inner_rows(key.name, key, seen)
     for key in table.keys:
         if isinstance(key.type, Table):
             yield _row(f"[{key.name}]", key, "table")
             for sub in key.type.keys:
                 yield _row(f"{key.name}.{sub.name}", sub, sub.type.describe())
+                yield from _inner_rows(f"{key.name}.{sub.name}", sub, seen)
 
 
 def key_table(schema: Table | None = None) -> str:
     """The Markdown table of every key of ``schema`` (default: the scenario's).
 
-    Top-level keys first, then each section's row and its keys, in declaration order.
+    Top-level keys first, then each section's row and its keys, in declaration order;
+    after a key that may hold a table (``clusters.latency``), the table's keys.
     """
     if schema is None:
         from agentsim.config.scenario_keys import SCENARIO

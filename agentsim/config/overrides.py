@@ -4,17 +4,20 @@ Schema-agnostic: the caller (:mod:`agentsim.config.scenario`) passes the tables 
 keys that exist, and which keys exclude which, all derived from the schema
 (:data:`agentsim.config.scenario_keys.SECTIONS`, :data:`~agentsim.config.scenario_keys.EXCLUDES`).
 Unknown keys are errors with a did-you-mean, like unknown keys in a file.
+A key whose value may be a table (``nested``: a latency, say) can be reached
+inside: ``leaders.latency.high=20`` sets ``high`` of the table the file gives;
+the keys inside are then checked by the schema, as in a file.
 """
 
 from __future__ import annotations
 
 import copy
 import tomllib
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterable, Mapping, Sequence
 from typing import Any
 
 from agentsim.config.validate import alternatives, unknown_key
-from agentsim.errors import MISSING, ScenarioError, did_you_mean
+from agentsim.errors import MISSING, ScenarioError, did_you_mean, toml_value
 
 __all__ = ["Excludes", "apply", "parse_value", "split_override"]
 
@@ -58,8 +61,12 @@ def _check_key(
     source: str,
     sections: Mapping[str, Sequence[str]],
     top_keys: Sequence[str],
+    nested: Collection[str] = (),
 ) -> None:
-    """Raise unless ``key`` is one of ``top_keys`` or ``SECTION.KEY`` of ``sections``."""
+    """Raise unless ``key`` is one of ``top_keys`` or ``SECTION.KEY`` of ``sections``.
+
+    Or ``SECTION.KEY.INNER...`` when ``SECTION.KEY`` is one of ``nested``.
+    """
     section, *rest = key.split(".")
     if not rest:
         if key in sections:
@@ -75,17 +82,22 @@ def _check_key(
         raise ScenarioError(source, key, value, problem)
     elif rest[0] not in sections[section]:
         raise unknown_key(source, f"{section}.{rest[0]}", value, sections[section])
-    elif len(rest) > 1:
+    elif len(rest) > 1 and f"{section}.{rest[0]}" not in nested:
         dotted = f"{section}.{rest[0]}"
         raise ScenarioError(source, key, value, f"{dotted} is not a table; set {dotted}=...")
 
 
 def split_override(
-    text: str, source: str, sections: Mapping[str, Sequence[str]], top_keys: Sequence[str]
+    text: str,
+    source: str,
+    sections: Mapping[str, Sequence[str]],
+    top_keys: Sequence[str],
+    nested: Collection[str] = (),
 ) -> tuple[str, Any]:
     """``"KEY=VALUE"`` as ``(key, value)``, VALUE read by :func:`parse_value`.
 
-    ``key`` must be one of ``top_keys`` or ``SECTION.KEY`` of ``sections``.
+    ``key`` must be one of ``top_keys`` or ``SECTION.KEY`` of ``sections``, or a
+    key inside one of ``nested`` (``SECTION.KEY.INNER``).
 
     >>> split_override("leaders.latency=5", "--set", {"leaders": ("latency",)}, ())
     ('leaders.latency', 5)
@@ -95,8 +107,33 @@ def split_override(
     if not sep or not key or not all(key.split(".")):
         raise ScenarioError(source, text, MISSING, "expected KEY=VALUE, e.g. leaders.latency=5")
     value = parse_value(raw, source, key)
-    _check_key(key, value, source, sections, top_keys)
+    _check_key(key, value, source, sections, top_keys, nested)
     return key, value
+
+
+def _table_at(out: dict, path: Sequence[str], source: str, key: str, value: Any) -> dict:
+    """The table at dotted ``path`` of ``out`` (a section is made when absent), copied in place.
+
+    Raises
+    ------
+    ScenarioError
+        When a key on the way holds no table: ``leaders.latency = 10``, say.
+    """
+    section, *inner = path
+    table = out.setdefault(section, {})
+    if not isinstance(table, Mapping):
+        raise ScenarioError(source, key, value, f"cannot be set: {section} is not a table")
+    out[section] = table = dict(table)
+    for depth, name in enumerate(inner, start=2):
+        here = table.get(name, MISSING)
+        if not isinstance(here, Mapping):
+            prefix = ".".join(path[:depth])
+            held = "not given" if here is MISSING else f"{toml_value(here)}, not a table"
+            raise ScenarioError(
+                source, key, value, f"cannot be set: {prefix} is {held}; set {prefix}={{ ... }}"
+            )
+        table[name] = table = dict(here)
+    return table
 
 
 def apply(
@@ -106,6 +143,7 @@ def apply(
     sections: Mapping[str, Sequence[str]],
     top_keys: Sequence[str],
     excludes: Excludes,
+    nested: Collection[str] = (),
 ) -> tuple[dict, frozenset[str]]:
     """A deep copy of ``data`` with ``overrides`` applied, and the dotted keys they set.
 
@@ -113,26 +151,27 @@ def apply(
     excludes are dropped if they came from ``data`` (an override that sets them
     too keeps them, so validation can say the two conflict).  So
     ``--set clusters.graph=complete`` works on a file that sets ``neighbors``, and
-    ``--set clusters.size=5`` on one that gives ``sizes``.
+    ``--set clusters.size=5`` on one that gives ``sizes``; the same inside a
+    ``nested`` table: ``--set leaders.latency.dist=exponential`` drops ``low``
+    and ``high``.
     """
     out = {k: copy.deepcopy(dict(v) if isinstance(v, Mapping) else v) for k, v in data.items()}
     done: set[str] = set()
     for text in overrides:
-        key, value = split_override(text, source, sections, top_keys)
-        section, _, sub = key.partition(".")
-        if sub:
-            table = out.setdefault(section, {})
-            if not isinstance(table, dict):
-                raise ScenarioError(source, key, value, f"cannot be set: {section} is not a table")
-            table[sub] = value
+        key, value = split_override(text, source, sections, top_keys, nested)
+        *path, last = key.split(".")
+        if path:
+            _table_at(out, path, source, key, value)[last] = value
         else:
             out[key] = value
         done.add(key)
     for key in sorted(done & set(excludes)):
-        section, _, sub = key.partition(".")
-        table = out.get(section)
+        parent, _, sub = key.rpartition(".")
+        table: Any = out
+        for name in parent.split("."):
+            table = table.get(name) if isinstance(table, dict) else None
         if isinstance(table, dict):
             for other in excludes[key](table.get(sub)):
-                if f"{section}.{other}" not in done:
+                if f"{parent}.{other}" not in done:
                     table.pop(other, None)
     return out, frozenset(done)

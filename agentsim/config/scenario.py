@@ -1,7 +1,8 @@
 """Scenario files: load a TOML file, apply ``--set`` overrides, validate.
 
 A scenario describes one run of the model in ``MODEL.md``: the clustered
-network, the step sizes, the latencies and the initial values.  Times are in
+network, the step sizes, the channels (latency and beyond), the outages and
+the initial values.  Times are in
 seconds (``dt``, latencies) or in iterations (``iterations``, ``period``), as
 each field says.  Every key, its type, default and unit is declared once, in
 :mod:`agentsim.config.scenario_keys`; this module turns the tables that schema parses
@@ -14,13 +15,16 @@ from __future__ import annotations
 
 import copy
 import os
+import re
 import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from agentsim.channels.spec import Fault, Medium
 from agentsim.config import overrides as overrides_module
 from agentsim.config import scenario_keys as keys
+from agentsim.config.channel_keys import channel_values, medium, plain
 from agentsim.config.scenario_keys import (
     ALGORITHM_NAMES,
     CLUSTER_GRAPHS,
@@ -28,6 +32,7 @@ from agentsim.config.scenario_keys import (
     INTEGER_KEYS,
     LEADER_GRAPHS,
     MAX_CLUSTERS,
+    NESTED,
     SECTIONS,
     TOP_KEYS,
 )
@@ -43,6 +48,7 @@ __all__ = [
     "INTEGER_KEYS",
     "LEADER_GRAPHS",
     "MAX_CLUSTERS",
+    "NESTED",
     "SECTIONS",
     "SWEEP_EXPECT",
     "TOP_KEYS",
@@ -112,12 +118,15 @@ class InitialSpec:
     """Initial states: uniform in ``[low, high)^dim``, or explicit ``values``.
 
     ``values`` holds one ``dim``-tuple per agent, in agent order, or is None.
+    ``history`` is what a delayed term reads before ``t = 0``: ``"initial"``
+    (``x(t) = p``, the default) or ``"zero"`` (MODEL.md).
     """
 
     low: float = _INITIAL["low"]
     high: float = _INITIAL["high"]
     dim: int = _INITIAL["dim"]
     values: tuple[tuple[float, ...], ...] | None = None
+    history: str = _INITIAL["history"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -138,7 +147,13 @@ class ClustersSpec:
     weights : str
         ``"metropolis"`` or ``"paper"``.
     latency : tuple of float
-        Seconds, one per cluster; a single number is broadcast.
+        Seconds, one per cluster; a single number is broadcast.  With a latency
+        distribution, its nominal latency (:attr:`Latency.nominal
+        <agentsim.channels.spec.Latency.nominal>`).
+    channels : tuple of Medium
+        What each cluster's channel does (latency, order, loss, quantization);
+        when not given, the constant latencies :attr:`latency`.  When given, they
+        set :attr:`latency`.  Read it as :attr:`media`.
     """
 
     count: int
@@ -153,21 +168,36 @@ class ClustersSpec:
     # A single number is accepted too and broadcast here, so after construction the
     # field is always a tuple: its annotation says what readers get.
     latency: tuple[float, ...] = _CLUSTERS["latency"]
+    channels: tuple[Medium, ...] = ()
 
     def __post_init__(self) -> None:
+        if self.channels:
+            media = tuple(self.channels)
+            object.__setattr__(self, "latency", tuple(m.latency.nominal for m in media))
+            object.__setattr__(self, "channels", media)
+            return
         lat: Any = self.latency  # as given: a number or a sequence of numbers
         lat = tuple(map(float, lat)) if is_seq(lat) else (float(lat),) * self.count
         object.__setattr__(self, "latency", lat)
+        object.__setattr__(self, "channels", tuple(map(Medium.constant, lat)))
+
+    @property
+    def media(self) -> tuple[Medium, ...]:
+        """What each cluster's channel does (:mod:`agentsim.channels.spec`)."""
+        return self.channels
 
 
 @dataclass(frozen=True, slots=True)
 class LeadersSpec:
-    """The leader graph ``G_C(k)``.
+    """The leader graph ``G_C(k)`` and the leaders' channel.
 
-    ``period`` is in iterations; ``latency`` (the paper's tau) in seconds.  Only the
+    ``period`` is in iterations; ``latency`` (the paper's tau) in seconds, the
+    nominal latency when ``channel`` has a distribution.  Only the
     parameters of ``graph`` are meaningful: ``edges`` (cluster index pairs) for
     ``"edges"``, ``graphs`` and ``period`` for ``"switching"``, ``p``, ``period`` and
-    ``max_tries`` for ``"random"``.
+    ``max_tries`` for ``"random"``.  ``channel`` is what the leaders' channel
+    does (:mod:`agentsim.channels.spec`); when not given, the constant
+    ``latency``; when given, it sets ``latency``.  Read it as :attr:`medium`.
     """
 
     graph: str = _LEADERS["graph"]
@@ -178,6 +208,20 @@ class LeadersSpec:
     max_tries: int = _LEADERS["max_tries"]
     weights: str = _LEADERS["weights"]
     latency: float = _LEADERS["latency"]
+    channel: Medium | None = None
+
+    def __post_init__(self) -> None:
+        if self.channel is None:
+            object.__setattr__(self, "latency", float(self.latency))
+            object.__setattr__(self, "channel", Medium.constant(self.latency))
+        else:
+            object.__setattr__(self, "latency", self.channel.latency.nominal)
+
+    @property
+    def medium(self) -> Medium:
+        """What the leaders' channel does (never None once built)."""
+        assert self.channel is not None, "set by __post_init__"
+        return self.channel
 
 
 @dataclass(frozen=True, slots=True)
@@ -222,7 +266,8 @@ class Scenario:
 
     ``source`` (file path), ``raw`` (the data it was parsed from, before
     overrides; None when built directly) and ``overrides`` (the ``--set``
-    strings applied to ``raw``) do not take part in ``==``.
+    strings applied to ``raw``) do not take part in ``==``.  ``faults`` holds the
+    ``[[faults]]`` outages (:mod:`agentsim.channels.spec`).
     """
 
     name: str
@@ -237,6 +282,7 @@ class Scenario:
     metrics: MetricsSpec = field(default_factory=MetricsSpec)
     sweep: SweepSpec | None = None
     expect: ExpectSpec = field(default_factory=ExpectSpec)
+    faults: tuple[Fault, ...] = ()
     source: str = field(default="<scenario>", compare=False)
     raw: Mapping | None = field(default=None, compare=False, repr=False)
     overrides: tuple[str, ...] = field(default=(), compare=False, repr=False)
@@ -246,16 +292,30 @@ class Scenario:
         """Total number of agents ``N`` (leaders included)."""
         return sum(self.clusters.sizes)
 
+    @property
+    def plain_channels(self) -> bool:
+        """Whether every channel is a constant latency and nothing else, and nothing fails.
+
+        So the scenario runs as it did before channels had more keys.
+        """
+        media = (*self.clusters.media, self.leaders.medium)
+        return not self.faults and all(map(plain, media))
+
     def origin(self, key: str) -> str:
         """Where the value of dotted ``key`` came from: ``"--set"``, or the file.
+
+        ``"--set"`` also when an override set a table holding ``key``, or a key
+        inside ``key`` (``leaders.latency.high`` for ``leaders.latency``).
 
         >>> parse_scenario({"name": "a", "clusters": {"count": 1, "size": 2}}, "a.toml",
         ...                ["leaders.latency=3"]).origin("leaders.latency[0]")
         '--set'
         """
-        bare = key.split("[")[0]
-        if any(text.partition("=")[0].strip() == bare for text in self.overrides):
-            return "--set"
+        bare = re.sub(r"\[[^\]]*\]", "", key)
+        for text in self.overrides:
+            given = text.partition("=")[0].strip()
+            if given == bare or bare.startswith(given + ".") or given.startswith(bare + "."):
+                return "--set"
         return self.source
 
     def to_dict(self) -> dict[str, Any]:
@@ -271,17 +331,24 @@ class Scenario:
             del initial["low"], initial["high"]
             if self.initial.dim == 1:
                 initial["values"] = [row[0] for row in self.initial.values]
+        clusters = _fields(self.clusters)
+        per_cluster = [channel_values(m) for m in self.clusters.media]
+        clusters |= {k: tuple(v[k] for v in per_cluster) for k in _CHANNEL_KEYS}
         tables: dict[str, Any] = {
             **{k: getattr(self, k) for k in TOP_KEYS},
-            **{s: _fields(getattr(self, s)) for s in ("time", "algorithm", "clusters")},
+            **{s: _fields(getattr(self, s)) for s in ("time", "algorithm")},
+            "clusters": clusters,
             "initial": initial,
-            **{s: _fields(getattr(self, s)) for s in ("leaders", "metrics")},
+            "leaders": _fields(self.leaders) | channel_values(self.leaders.medium),
+            "metrics": _fields(self.metrics),
         }
         if self.sweep is not None:
             tables["sweep"] = _fields(self.sweep)
         if self.expect.checks:
             tables["expect"] = self.expect.as_dict()
         out = keys.SCENARIO.render(tables)
+        if not self.faults:
+            del out["faults"]
         if "expect" in out:  # in the order the file gave them, as parsed
             out["expect"] = {k: out["expect"][k] for k, _ in self.expect.checks}
         return out
@@ -289,6 +356,19 @@ class Scenario:
 
 def _fields(spec: Any) -> dict[str, Any]:
     return {f.name: getattr(spec, f.name) for f in fields(spec)}
+
+
+#: The keys of a channel (``[clusters]``, ``[leaders]``), held as a Medium.
+_CHANNEL_KEYS = ("latency", "order", "loss", "quantize")
+
+
+def _channel_spec(parsed: Mapping[str, Any], per_cluster: bool) -> dict[str, Any]:
+    """The parsed ``[clusters]`` or ``[leaders]`` with its channel keys as Media."""
+    out = {k: v for k, v in parsed.items() if k not in _CHANNEL_KEYS}
+    parts = [parsed[k] for k in _CHANNEL_KEYS]
+    if not per_cluster:
+        return out | {"channel": medium(*parts)}
+    return out | {"channels": tuple(medium(*p) for p in zip(*parts, strict=True))}
 
 
 def apply_overrides(data: dict, overrides: Sequence[str], source: str = "--set") -> dict:
@@ -299,7 +379,9 @@ def apply_overrides(data: dict, overrides: Sequence[str], source: str = "--set")
     that came from ``data``: a new ``graph`` drops the parameters of other graph
     kinds, ``size`` drops ``sizes`` (and back), ``values`` drops ``low`` and ``high``.
     """
-    return overrides_module.apply(data, overrides, source, SECTIONS, TOP_KEYS, EXCLUDES)[0]
+    return overrides_module.apply(
+        data, overrides, source, SECTIONS, TOP_KEYS, EXCLUDES, tuple(NESTED)
+    )[0]
 
 
 def parse_scenario(
@@ -331,7 +413,7 @@ def parse_scenario(
         raise ScenarioError(source, "", data, "a scenario must be a table of keys")
     raw = copy.deepcopy(dict(data))
     data, overridden = overrides_module.apply(
-        data, overrides, "--set", SECTIONS, TOP_KEYS, EXCLUDES
+        data, overrides, "--set", SECTIONS, TOP_KEYS, EXCLUDES, tuple(NESTED)
     )
     parsed = keys.SCENARIO.parse(Context(source, overridden), "", data)
     expect = parsed["expect"]
@@ -342,8 +424,8 @@ def parse_scenario(
         time=TimeSpec(**parsed["time"]),
         algorithm=AlgorithmSpec(**parsed["algorithm"]),
         initial=InitialSpec(**parsed["initial"]),
-        clusters=ClustersSpec(**parsed["clusters"]),
-        leaders=LeadersSpec(**parsed["leaders"]),
+        clusters=ClustersSpec(**_channel_spec(parsed["clusters"], per_cluster=True)),
+        leaders=LeadersSpec(**_channel_spec(parsed["leaders"], per_cluster=False)),
         metrics=MetricsSpec(**parsed["metrics"]),
         sweep=None if sweep is None else SweepSpec(**sweep),
         expect=ExpectSpec(tuple((k, expect[k]) for k in order)),

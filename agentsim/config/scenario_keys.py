@@ -11,8 +11,8 @@ Graph parameters come from the registry :mod:`agentsim.config.graphs`.
 >>> from agentsim.config.validate import Context
 >>> data = {"name": "demo", "clusters": {"count": 2, "size": 3, "latency": [0, 5]}}
 >>> parsed = SCENARIO.parse(Context("demo.toml", frozenset()), "", data)
->>> parsed["clusters"]["sizes"], parsed["clusters"]["latency"], parsed["time"]["dt"]
-((3, 3), (0.0, 5.0), 1.0)
+>>> parsed["clusters"]["sizes"], parsed["clusters"]["latency"][1].nominal, parsed["time"]["dt"]
+((3, 3), 5.0, 1.0)
 >>> SECTIONS["time"]
 ('dt', 'iterations', 'record_every')
 """
@@ -26,8 +26,10 @@ from agentsim.algorithms import PARAMETERS, SELF_TERMS
 from agentsim.analysis.metrics import MEASURES
 from agentsim.analysis.verdict import OSCILLATIONS, STATES
 from agentsim.config import graphs, scenario_rules
+from agentsim.config.channel_keys import FAULTS, LATENCY, LOSS, ORDER, QUANTIZE
 from agentsim.config.keytypes import Bool, Choice, Integer, Number, Raw, Text
-from agentsim.config.schema import ABSENT, REQUIRED, Key, ListOf, PerCluster, Table
+from agentsim.config.schema import ABSENT, REQUIRED, Key, ListOf, PerCluster, Table, inner_table
+from agentsim.model import HISTORIES
 from agentsim.network.weights import RULES
 
 __all__ = [
@@ -37,6 +39,7 @@ __all__ = [
     "INTEGER_KEYS",
     "LEADER_GRAPHS",
     "MAX_CLUSTERS",
+    "NESTED",
     "SCENARIO",
     "SECTIONS",
     "TOP_KEYS",
@@ -100,6 +103,12 @@ INITIAL = Table(
             None,
             "explicit initial states, in agent order (instead of low and high)",
         ),
+        Key(
+            "history",
+            Choice(HISTORIES),
+            "initial",
+            'what a delayed term reads before t = 0: x(t) = p ("initial") or 0 ("zero")',
+        ),
     ),
     rules=(scenario_rules.initial_range,),
 )
@@ -124,7 +133,25 @@ CLUSTERS = Table(
         Key("graph", Choice(tuple(CLUSTER_GRAPHS)), "ring", "follower graph of each cluster"),
         *graphs.param_keys(graphs.FOLLOWER_GRAPHS),
         Key("weights", Choice(RULES), "metropolis", "weight rule of the follower graphs"),
-        Key("latency", PerCluster(_SECONDS), 0.0, "follower channel latency tau_a"),
+        Key(
+            "latency",
+            PerCluster(LATENCY),
+            0.0,
+            "latency tau_a of the channels inside a cluster: seconds, or a distribution table",
+        ),
+        Key("order", PerCluster(ORDER), "any", '"fifo": a link delivers in the order sent'),
+        Key(
+            "loss",
+            PerCluster(LOSS),
+            0.0,
+            "probability that a message is lost, or a gilbert_elliott table",
+        ),
+        Key(
+            "quantize",
+            PerCluster(QUANTIZE),
+            0.0,
+            "messages carry multiples of this step (0: exact values), or a { step, mode } table",
+        ),
     ),
     rules=(scenario_rules.ring_neighbors, scenario_rules.cluster_edges),
     resolve=scenario_rules.cluster_sizes,
@@ -135,7 +162,15 @@ LEADERS = Table(
         Key("graph", Choice(tuple(LEADER_GRAPHS)), "complete", "leader graph G_C(k)"),
         *graphs.param_keys(graphs.LEADER_GRAPHS),
         Key("weights", Choice(RULES), "metropolis", "weight rule of the leader graph"),
-        Key("latency", _SECONDS, 0.0, "leader channel latency tau"),
+        Key(
+            "latency",
+            LATENCY,
+            0.0,
+            "latency tau of the leaders' channels: seconds, or a table as for clusters.latency",
+        ),
+        Key("order", ORDER, "any", '"fifo": a link delivers in the order sent'),
+        Key("loss", LOSS, 0.0, "probability that a message is lost, or a table as for clusters"),
+        Key("quantize", QUANTIZE, 0.0, "quantization step (0: exact values), or a table"),
     )
 )
 
@@ -195,7 +230,13 @@ SCENARIO = Table(
         Key("algorithm", ALGORITHM, {}, "what the run computes"),
         Key("initial", INITIAL, {}, "initial states"),
         Key("clusters", CLUSTERS, REQUIRED, "the clusters and their follower graphs"),
-        Key("leaders", LEADERS, {}, "the leader graph"),
+        Key("leaders", LEADERS, {}, "the leader graph and the leaders' channels"),
+        Key(
+            "faults",
+            FAULTS,
+            (),
+            "outages: [[faults]] of an agent { agent, start, end } or a link { link, start, end }",
+        ),
         Key("metrics", METRICS, {}, "measures of agreement"),
         Key("sweep", SWEEP, ABSENT, "optional: the sweep `agentsim sweep` runs without `--vary`"),
         Key("expect", EXPECT, {}, "what `agentsim test` checks (each key optional)"),
@@ -219,6 +260,17 @@ INTEGER_KEYS = tuple(
     for k in table.keys
     if isinstance(k.type, Integer)
 )
+#: Keys whose value may be a table, so that ``--set`` reaches the keys inside it
+#: (``leaders.latency.high=20``).
+NESTED: dict[str, Table] = {
+    f"{section.name}.{k.name}": table
+    for section in SCENARIO.keys
+    if isinstance(section.type, Table)
+    for k in section.type.keys
+    if not isinstance(k.type, Table)
+    for table in (inner_table(k.type),)
+    if table is not None
+}
 
 
 def _drop_inapplicable(table: Table, sibling: str) -> Callable[[Any], tuple[str, ...]]:
@@ -241,7 +293,7 @@ def _dropping(*keys: str) -> Callable[[Any], tuple[str, ...]]:
 
 #: Keys that exclude others of their table: an override of one drops the others
 #: from the file's own table (see :func:`agentsim.config.overrides.apply`): a new
-#: ``graph`` (or algorithm ``name``) the keys that do not apply to it, ``size``
+#: ``graph`` (or algorithm ``name``, or latency ``dist``) the keys that do not apply to it, ``size``
 #: drops ``sizes`` (and back), ``values`` drops ``low`` and ``high``.
 EXCLUDES = {
     **{
@@ -252,6 +304,11 @@ EXCLUDES = {
     },
     "clusters.size": _dropping("sizes"),
     "clusters.sizes": _dropping("size", "count"),  # the sizes say how many clusters
+    **{
+        f"{key}.{sibling}": _drop_inapplicable(table, sibling)
+        for key, table in NESTED.items()
+        for sibling in dict.fromkeys(k.when[0] for k in table.keys if k.when)
+    },
     "initial.values": _dropping("low", "high"),
     "initial.low": _dropping("values"),
     "initial.high": _dropping("values"),

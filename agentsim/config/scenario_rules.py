@@ -187,6 +187,7 @@ def vary_entry(ctx: Context, key: str, value: Any, out: dict) -> None:
                 ctx.source,
                 scenario_keys.SECTIONS,
                 scenario_keys.TOP_KEYS,
+                tuple(scenario_keys.NESTED),
             )
             check_vary(vary, ctx.source)
         except ScenarioError as exc:

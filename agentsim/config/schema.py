@@ -10,7 +10,8 @@ declaration renders the parsed table back to plain data and to README rows.
 
 Composite types nest: :class:`ListOf`, :class:`OneOf` (a number or a table),
 :class:`PerCluster` (one value broadcast, or one per cluster), :class:`Table`
-(an inline table) and :class:`ArrayOf` (``[[faults]]``).
+(an inline table), :class:`ArrayOf` (``[[faults]]``) and :class:`Converted`
+(another type's value turned into an object, and rendered back).
 
 >>> from agentsim.errors import ScenarioError
 >>> from agentsim.config.keytypes import Choice, Number
@@ -43,12 +44,14 @@ __all__ = [
     "ABSENT",
     "REQUIRED",
     "ArrayOf",
+    "Converted",
     "Key",
     "ListOf",
     "OneOf",
     "PerCluster",
     "Table",
     "exactly_one",
+    "inner_table",
 ]
 
 
@@ -165,7 +168,8 @@ class Table(Type):
             ctx.fail(key, value, f"must be a table ({header}) with keys {alternatives(self.names)}")
         for k, v in value.items():
             if k not in self.names:
-                raise unknown_key(ctx.source, _dotted(key, str(k)), v, self.names)
+                dotted = _dotted(key, str(k))
+                raise unknown_key(ctx.origin(dotted), dotted, v, self.names)
 
     def check_sections(self, ctx: Context, key: str, value: Any, header: str = "") -> None:
         """:meth:`check_keys` of this table, then of each sub-table given."""
@@ -337,7 +341,7 @@ class PerCluster(Type):
         return tuple(self.item.parse(ctx, f"{key}[{a}]", v, env) for a, v in enumerate(value))
 
     def default_of(self, ctx: Context, key: str, default: Any, env: Env) -> tuple:
-        return (default,) * env[self.count]
+        return (self.item.default_of(ctx, key, default, env),) * env[self.count]
 
     def render(self, value: Any) -> list:
         return [self.item.render(v) for v in value]
@@ -380,3 +384,69 @@ class ArrayOf(Type):
 
     def describe(self) -> str:
         return f"array of {self.table.describe()}"
+
+
+@dataclass(frozen=True)
+class Converted(Type):
+    """``inner``'s parsed value turned into an object by ``make``; ``back`` undoes it.
+
+    So a latency parses straight into a :class:`~agentsim.channels.spec.Latency`
+    (:mod:`agentsim.config.channel_keys`), and renders back to the number or the
+    table it came from.  Everything else (messages, the README row) is ``inner``'s.
+
+    >>> from agentsim.config.keytypes import Number
+    >>> half = Converted(Number(lo=0), lambda x: x / 2, lambda x: x * 2)
+    >>> half.parse(Context("a.toml", frozenset()), "k", 3), half.render(1.5)
+    (1.5, 3.0)
+    """
+
+    inner: Type
+    make: Callable[[Any], Any]
+    back: Callable[[Any], Any]
+
+    @property
+    def unit(self) -> str:  # type: ignore[override]
+        return self.inner.unit
+
+    def accepts(self, value: Any) -> bool:
+        return self.inner.accepts(value)
+
+    def parse(self, ctx: Context, key: str, value: Any, env: Env | None = None) -> Any:
+        return self.make(self.inner.parse(ctx, key, value, env))
+
+    def default_of(self, ctx: Context, key: str, default: Any, env: Env) -> Any:
+        return self.make(self.inner.default_of(ctx, key, default, env))
+
+    def render(self, value: Any) -> Any:
+        return self.inner.render(self.back(value))
+
+    def what(self) -> str:
+        return self.inner.what()
+
+    def plural(self) -> str:
+        return self.inner.plural()
+
+    def describe(self) -> str:
+        return self.inner.describe()
+
+    def missing(self, key: str) -> str:
+        return self.inner.missing(key)
+
+
+def inner_table(type_: Type) -> Table | None:
+    """The table a value of ``type_`` may be (a latency's distribution table), or None.
+
+    Looks through :class:`Converted`, :class:`PerCluster`, :class:`ArrayOf` and
+    :class:`OneOf`; a :class:`Table` is its own.
+    """
+    if isinstance(type_, Table):
+        return type_
+    if isinstance(type_, Converted):
+        return inner_table(type_.inner)
+    if isinstance(type_, PerCluster):
+        return inner_table(type_.item)
+    if isinstance(type_, ArrayOf):
+        return type_.table
+    if isinstance(type_, OneOf):
+        return next((t for t in map(inner_table, type_.types) if t is not None), None)
+    return None

@@ -11,6 +11,7 @@ be valid.
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, NoReturn
@@ -70,9 +71,18 @@ class Context:
     source: str
     overridden: frozenset[str]
 
+    def origin(self, key: str) -> str:
+        """``"--set"`` when an override set dotted ``key`` or a table holding it, else the file.
+
+        >>> Context("a.toml", frozenset({"faults"})).origin("faults[2].end")
+        '--set'
+        """
+        parts = re.sub(r"\[[^\]]*\]", "", key).split(".")
+        prefixes = (".".join(parts[:n]) for n in range(1, len(parts) + 1))
+        return "--set" if any(p in self.overridden for p in prefixes) else self.source
+
     def fail(self, key: str, value: object, problem: str) -> NoReturn:
-        from_set = key.split("[")[0] in self.overridden
-        raise ScenarioError("--set" if from_set else self.source, key, value, problem)
+        raise ScenarioError(self.origin(key), key, value, problem)
 
     def number(self, key: str, value: Any, ok: Callable = bool, allowed: str = "") -> float:
         rule = f" {allowed}" if allowed else ""
