@@ -9,6 +9,7 @@ import pytest
 from conftest import one_line_error
 
 from agentsim.cli import main
+from agentsim.io.output import RUN_FILES
 
 TINY = """
 name = "tiny"
@@ -124,6 +125,25 @@ def test_compare_prints_times_and_ratios(tiny, capsys):
         float(first[5]),
     )
     assert ratio == pytest.approx(clusters / network, abs=0.005) and clusters < leaders
+
+
+def test_compare_out_writes_one_run_directory_per_variant_and_replaces_only_its_own(
+    tmp_path, tiny, capsys
+):
+    out = tmp_path / "cmp"
+    args = ["compare", str(tiny), "--vary", "clusters.latency=0,3", "--engine", "matrix"]
+    assert main([*args, "--out", str(out)]) == 0
+    assert f"wrote      {out}/<variant>/: latency=0, latency=3" in capsys.readouterr().out
+    assert sorted(p.name for p in out.iterdir()) == ["latency=0", "latency=3"]
+    for variant, tau_a in (("latency=0", 0.0), ("latency=3", 3.0)):
+        assert sorted(p.name for p in (out / variant).iterdir()) == sorted(RUN_FILES)
+        summary = json.loads((out / variant / "summary.json").read_text())
+        assert set(summary["scenario"]["clusters"]["latency"]) == {tau_a}
+    assert main([*args, "--out", str(out)]) == 0  # its own directory: replaced as a whole
+    (out / "latency=3" / "notes.txt").write_text("mine")
+    assert main([*args, "--out", str(out)]) == 2
+    one_line_error(capsys, "latency=3/notes.txt")
+    assert (out / "latency=3" / "notes.txt").read_text() == "mine"
 
 
 def test_compare_error(tiny, capsys):

@@ -8,26 +8,37 @@ whole network agreed (``global``), and the ratios clusters / leaders and
 clusters / network.  A ratio well below 1 means the clusters agreed long before
 the network did; near 1, the two cannot be told apart.
 
-With ``--rrd``, :func:`record_variants` runs the variants one after another in
-this process into one Rerun recording, each under ``variants/<label>``
-(:mod:`agentsim.io.rerun.compare` says what it holds and opens on).  Rerun
-is imported only then.
+With ``--rrd`` or ``--out``, :func:`run_here` runs the variants one after
+another in this process: into one Rerun recording, each under
+``variants/<label>`` (:mod:`agentsim.io.rerun.compare` says what it holds and
+opens on; Rerun is imported only then), and, for ``--out DIR``, keeping every
+variant's result to write ``DIR/<label>/``, a run directory each (labels
+never hold ``/``), which ``agentsim plot DIR`` draws side by side.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 from dataclasses import dataclass
 from typing import Any
 
 from agentsim.batch.sweep import Plan, SweepResult, make_row, outcome, ratio
 from agentsim.config.build import build_model
-from agentsim.config.scenario import parse_scenario
+from agentsim.config.scenario import Scenario, parse_scenario
 from agentsim.engines import simulate
 from agentsim.io.sweep_output import format_value, table
 from agentsim.io.transaction import Outputs
+from agentsim.result import Result
 
-__all__ = ["Variant", "compare_lines", "labels", "record_variants", "variants"]
+__all__ = [
+    "Variant",
+    "compare_lines",
+    "labels",
+    "record_variants",
+    "run_here",
+    "variants",
+]
 
 
 def labels(plan: Plan) -> list[str]:
@@ -145,24 +156,39 @@ def compare_lines(result: SweepResult) -> list[str]:
     return [head, *table(header, rows)]
 
 
-def record_variants(sweep: Plan, rrd: str | os.PathLike | Outputs) -> SweepResult:
-    """Run every variant of ``sweep`` here, in order, into one Rerun recording at ``rrd``.
+def run_here(
+    sweep: Plan, rrd: str | os.PathLike | Outputs | None = None, keep: bool = False
+) -> tuple[SweepResult, list[tuple[str, Scenario, Result]]]:
+    """Run every variant of ``sweep`` here, in order; record them into ``rrd`` if given.
 
     Each run reports to its own sink under ``variants/<label>``
     (:func:`agentsim.io.rerun.variant_recording`).  ``rrd`` is a path
     (checked before the first run; the file appears only if every run
     succeeds) or a command's :class:`~agentsim.io.transaction.Outputs` (the file
     appears when that transaction commits).  Returns the same result as
-    :func:`agentsim.batch.sweep.execute` would.
+    :func:`agentsim.batch.sweep.execute` would, and with ``keep`` every
+    variant's ``(label, scenario, result)`` (for ``compare --out``).
     """
-    from agentsim.io import rerun as rerun_output
+    rows, kept = [], []
+    with contextlib.ExitStack() as stack:
+        recording = None
+        if rrd is not None:
+            from agentsim.io import rerun as rerun_output
 
-    where = {"outputs": rrd} if isinstance(rrd, Outputs) else {"rrd": rrd}
-    rows = []
-    with rerun_output.variant_recording(**where) as recording:
+            where = {"outputs": rrd} if isinstance(rrd, Outputs) else {"rrd": rrd}
+            recording = stack.enter_context(rerun_output.variant_recording(**where))
         for run, label in zip(sweep.runs, labels(sweep), strict=True):
             scenario = parse_scenario(sweep.data, sweep.scenario.source, run.overrides)
             model = build_model(scenario)
-            result = simulate(model, sweep.engine, recording.sink(label, scenario, model))
+            sink = None if recording is None else recording.sink(label, scenario, model)
+            result = simulate(model, sweep.engine, sink)
             rows.append(make_row(run, sweep.keys, outcome(result)))
-    return SweepResult(sweep, tuple(rows))
+            if keep:
+                kept.append((label, scenario, result))
+    return SweepResult(sweep, tuple(rows)), kept
+
+
+def record_variants(sweep: Plan, rrd: str | os.PathLike | Outputs) -> SweepResult:
+    """Run every variant of ``sweep`` here, in order, into one Rerun recording at ``rrd``
+    (:func:`run_here`)."""
+    return run_here(sweep, rrd)[0]

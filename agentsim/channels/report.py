@@ -1,12 +1,13 @@
 """What happened on each channel: messages sent, delivered, lost, stale, in flight, latency.
 
 Every point-to-point message ends one way (MODEL.md, "Channels beyond uniform
-latency"): **lost** (never delivered), **delivered** (taken by its receiver:
-it became usable and was the freshest the receiver had for that link),
-**stale** (it became usable but the receiver already held a fresher one, or a
-fresher one became usable at the same iteration, so it was never used), or
-**in flight** (still travelling when the run ended: usable only at or after
-``iterations``).
+latency"): **lost** (never delivered), **delivered** (it became usable and
+was fresher than what its receiver held for that link, so the receiver kept
+it), **stale** (it became usable when the receiver already held a fresher
+one, so it was discarded), or **in flight** (still travelling when the run
+ended: usable only at or after ``iterations``).  Messages usable at the same
+iteration reach the receiver in the order they were sent, so of two such
+the older is delivered first, then replaced: neither is stale.
 ``sent = delivered + lost + stale + in_flight``.  The realised latency is
 over every message not lost, in seconds, as drawn.
 
@@ -92,8 +93,8 @@ class ChannelLog:
     """Counts every message of a run, per channel and per iteration.
 
     The stream reports each iteration's draws (:meth:`record`); the engine each
-    iteration's takes (:meth:`taken`).  A message that became usable and was
-    not taken is stale, so stale counts are what arrived minus what was taken.
+    iteration's deliveries (:meth:`delivered`).  A message that became usable
+    and was not delivered is stale: stale counts are arrivals minus deliveries.
 
     Parameters
     ----------
@@ -112,7 +113,7 @@ class ChannelLog:
         c = len(self.names)
         self.series = {
             key: np.zeros((iterations, c), dtype=np.int64)
-            for key in ("sent", "arrived", "taken", "lost", "travelled")
+            for key in ("sent", "arrived", "delivered", "lost", "travelled")
         }
         self.latency_sum = np.zeros((iterations, c))
         self.latency_min = np.full(c, np.inf)
@@ -141,16 +142,16 @@ class ChannelLog:
         stop = min(arrivals.size, self.iterations - k)
         s["arrived"][k : k + stop, c] += arrivals[:stop]
 
-    def taken(self, k: int, c: int, count: int) -> None:
-        """``count`` messages of channel ``c`` were taken at iteration ``k`` (fresher than held)."""
-        self.series["taken"][k, c] += count
+    def delivered(self, k: int, c: int, count: int) -> None:
+        """``count`` messages of channel ``c`` were delivered at ``k`` (fresher than held)."""
+        self.series["delivered"][k, c] += count
 
     def reports(self) -> tuple[ChannelReport, ...]:
         """Every channel's report, in channel order."""
         s = self.series
         out = []
         for n, name in enumerate(self.names):
-            taken = s["taken"][:, n]
+            taken = s["delivered"][:, n]
             stale = s["arrived"][:, n] - taken
             sent, lost = int(s["sent"][:, n].sum()), int(s["lost"][:, n].sum())
             travelled = s["travelled"][:, n]

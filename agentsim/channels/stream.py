@@ -232,6 +232,8 @@ class Stream:
         unsent = [self._by_sender[a] for a, f, s in self._agent_faults if f <= k < s]
         faulted = [on for on, f, s in self._link_faults if f <= k < s]
         for c, ((a, b), medium) in enumerate(zip(self.ranges, self.media, strict=True)):
+            if a == b:  # a channel without links (a lone leader's, a follower-less cluster's)
+                continue
             lat = medium.latency
             drawn = not lat.constant and lat.per == "message"
             if drawn:

@@ -16,7 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from agentsim import __version__
-from agentsim.batch.compare import compare_lines, record_variants
+from agentsim.batch.compare import compare_lines, labels, run_here
 from agentsim.batch.executors import ExecutorSpec, open_executor, parse_executor
 from agentsim.batch.expect import check_scenario
 from agentsim.batch.sweep import Plan, SweepResult, execute, plan
@@ -24,6 +24,7 @@ from agentsim.cli.progress import ProgressBar
 from agentsim.config.scenario import load_scenario
 from agentsim.engines import ENGINES
 from agentsim.errors import AgentsimError, AgentsimWarning, UsageError
+from agentsim.io.output import RUN_FILES, run_writers
 from agentsim.io.sweep_output import SWEEP_FILES, table_lines, write_sweep
 from agentsim.io.transaction import preflight
 
@@ -82,18 +83,33 @@ def _sweep(args: argparse.Namespace) -> int:
 
 def _compare(args: argparse.Namespace) -> int:
     where = _where(args)
-    if args.rrd is not None and where.kind != "local":
-        raise UsageError(f"--rrd records the variants here, one after another: not on {where}")
+    here = [o for o, v in (("--rrd", args.rrd), ("--out", args.out)) if v is not None]
+    if here and where.kind != "local":
+        raise UsageError(f"{here[0]} runs the variants here, one after another: not on {where}")
     sweep = _plan(args, 1)
-    outputs = preflight(rrd=args.rrd)
-    with outputs:  # the recording appears at the end, or not at all
-        # A recording runs the variants here, one after another; else they run in parallel.
-        if args.rrd is None:
+    names = labels(sweep)
+    files = [f"{name}/{f}" for name in names for f in RUN_FILES]
+    outputs = preflight(out=args.out, rrd=args.rrd, files=files)
+    with outputs:  # the directory and the recording appear at the end, or not at all
+        # --rrd and --out run the variants here, one after another; else in parallel.
+        if not here:
             result = _execute(sweep, args.jobs, where)
         else:
-            result = record_variants(sweep, outputs)
+            rrd = None if args.rrd is None else outputs
+            result, kept = run_here(sweep, rrd, keep=args.out is not None)
+            if args.out is not None:
+                outputs.write(
+                    {
+                        f"{name}/{f}": write
+                        for name, (_, scenario, run) in zip(names, kept, strict=True)
+                        for f, write in run_writers(run, scenario, __version__).items()
+                    }
+                )
         for line in compare_lines(result):
             print(line)
+    if args.out is not None:
+        shown = ", ".join(names)
+        print(f"wrote      {args.out}/<variant>/: {shown} (draw them: agentsim plot {args.out})")
     if args.rrd is not None:
         print(f"recorded   {args.rrd} (open it with: rerun {args.rrd})")
     return 0
@@ -198,6 +214,12 @@ def add_parsers(sub, scenario_args: Callable[[argparse.ArgumentParser], None]) -
         metavar="FILE",
         help="also save one Rerun recording of every variant, each under variants/<label>, "
         "opening on one plot per measure with all variants (runs one after another)",
+    )
+    compare.add_argument(
+        "--out",
+        metavar="DIR",
+        help="also write every variant's run directory (trajectory.npz, network.npz, "
+        "summary.json) as DIR/<label>/, for agentsim plot DIR (runs one after another)",
     )
     test = sub.add_parser(
         "test",

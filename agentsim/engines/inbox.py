@@ -51,7 +51,6 @@ class Inboxes:
         self.sender = np.fromiter((j for s in senders for j in s), dtype=int, count=counts.sum())
         self.state = np.array(initial[self.sender], dtype=float).reshape(-1, initial.shape[1])
         self.sent = np.full(self.sender.size, NEVER, dtype=np.int64)
-        self.taken = np.full(self.sender.size, NEVER, dtype=np.int64)  # iteration of the last take
         # Each link as one sortable key, receiver * N + sender, for vectorised lookups.
         keys = np.repeat(np.arange(counts.size), counts) * counts.size + self.sender
         self._by_key = np.argsort(keys, kind="stable")
@@ -87,24 +86,19 @@ class Inboxes:
         """View of the send iterations of ``receiver``'s slots."""
         return self.sent[self.offsets[receiver] : self.offsets[receiver + 1]]
 
-    def deliver(self, k: int, slots: np.ndarray, sent: int, values: np.ndarray) -> int:
-        """Messages sent at ``sent`` become usable at ``k`` on ``slots``: each takes the fresher.
+    def deliver(self, slots: np.ndarray, sent: int, values: np.ndarray) -> int:
+        """Messages sent at iteration ``sent`` arrive on ``slots``: each slot keeps the fresher.
 
-        ``values``: shape ``(len(slots), dim)``.  A slot takes a message fresher
-        than the one it holds; deliveries of one iteration come in send order,
-        so of several messages usable at ``k`` on one slot it ends with the
-        freshest.  Returns how many messages this delivery adds to the taken
-        ones: a slot's take at ``k`` that replaces another take at ``k`` adds
-        nothing (the replaced one was never used: it is stale, as every
-        message not taken is; :mod:`agentsim.channels.report`).
+        ``values``: shape ``(len(slots), dim)``.  Deliveries come in send order
+        within an iteration.  Returns how many were fresher than what their
+        slot held (delivered); the others arrived older and are discarded
+        (stale, :mod:`agentsim.channels.report`).
         """
         fresher = self.sent[slots] < sent
         kept = slots[fresher]
-        again = int(np.count_nonzero(self.taken[kept] == k))
         self.sent[kept] = sent
-        self.taken[kept] = k
         self.state[kept] = values[fresher]
-        return kept.size - again
+        return int(kept.size)
 
 
 class Rule:

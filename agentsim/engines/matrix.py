@@ -97,9 +97,9 @@ def run_links(model: Model, sink: Sink | None = None, trace: bool = False) -> Re
 
     Each iteration ``k``: draw the links' sends (:meth:`~agentsim.channels.stream.Stream.draw`),
     file each message under the iteration it becomes usable (:class:`Arrivals`),
-    let every link take the freshest message usable at ``k`` if it is fresher
-    than the one it holds, update every agent from what its links hold and its
-    own history, and keep the state of the agents that are down.
+    deliver those usable at ``k`` (each link keeps the freshest), update every
+    agent from what its links hold and its own history, and keep the state of
+    the agents that are down.
     """
     recorder = Recorder(model, "matrix", sink)
     recorder.record(0, model.initial)
@@ -128,7 +128,7 @@ def run_links(model: Model, sink: Sink | None = None, trace: bool = False) -> Re
             chunks.add(sent, k, sends.usable[sent], values[sent])
         for c, arrival in enumerate(arrivals):
             arrival.post(k, sends.usable, values)
-            stream.log.taken(k, c, arrival.take(k, held, held_sent))
+            stream.log.delivered(k, c, arrival.take(k, held, held_sent))
         new = rule.update(k, history)
         down = stream.down(k)
         if down.size:
@@ -150,11 +150,17 @@ class Arrivals:
     """The messages in flight on one channel's links ``[a, b)`` (stream order).
 
     Row ``u % depth`` of ``newest`` holds, per link, the newest send iteration
-    that becomes usable at ``u`` (-1: none) and the same row of ``values``
-    what that message carries: sends come in order, so a later one arriving
-    at the same ``u`` overwrites an earlier one.  ``depth`` is a power of two
-    above the channel's longest delay (at most :data:`DEPTH`); a message with
-    a longer delay waits in :attr:`late` with its value.
+    that becomes usable at ``u`` (-1: none), the same row of ``values`` what
+    that message carries, and of ``count`` how many messages become usable
+    then: sends come in order, so a later one arriving at the same ``u``
+    overwrites an earlier one, and both are delivered (in send order each is
+    fresher than what the link held).  A message that arrives before one sent
+    earlier makes that one stale: :meth:`post` drops it at once (``far`` is
+    each link's latest pending arrival, so only links where this happens are
+    looked at).  ``depth`` is a power of two above the channel's longest
+    delay (at most :data:`DEPTH`); a message with a longer delay waits in
+    :attr:`late` with its value and is delivered only if fresher than what
+    its link holds then.
 
     Parameters
     ----------
@@ -174,7 +180,9 @@ class Arrivals:
         n = b - a
         # one more row: where lost and unsent messages are filed, never read
         self.newest = np.full((depth + 1, n), -1, dtype=np.int64)
+        self.count = np.zeros((depth + 1, n), dtype=np.int64)
         self.values = np.zeros((depth + 1, n, dim))
+        self.far = np.full(n, -1, dtype=np.int64)
         self.late: dict[int, list[tuple[np.ndarray, int, np.ndarray]]] = {}
         self._columns = np.arange(n, dtype=np.int64)
         self._flat = np.empty(n, dtype=np.int64)
@@ -184,45 +192,66 @@ class Arrivals:
         a, b, depth = self.a, self.b, self.depth
         u, v = usable[a:b], values[a:b]
         newest, carried = self.newest.reshape(-1), self.values.reshape(-1, v.shape[1])
+        count = self.count.reshape(-1)
         if u.size and int(u.max()) < min(self.horizon, k + depth):
+            live = u >= 0
+            self._overtake(k, np.flatnonzero(live & (u < self.far)), u)
+            np.maximum(self.far, u, out=self.far, where=live)
             flat = np.bitwise_and(u, self.mask, out=self._flat)
-            np.copyto(flat, depth, where=u < 0)
+            np.copyto(flat, depth, where=~live)
             flat *= u.size
             flat += self._columns
             newest[flat] = k
             carried[flat] = v
-            self.newest[depth] = -1
+            count[flat] += 1
+            self.newest[depth], self.count[depth] = -1, 0
             return
         on = np.flatnonzero((u >= 0) & (u < self.horizon))
+        self._overtake(k, on[u[on] < self.far[on]], u)
+        self.far[on] = np.maximum(self.far[on], u[on])
         near = on[u[on] < k + depth]
         flat = (u[near] & self.mask) * u.size + near
         newest[flat] = k
         carried[flat] = v[near]
-        self.newest[depth] = -1
+        count[flat] += 1
         far = on[u[on] >= k + depth]
         for when, part in by_arrival(u[far], self.horizon):
             self.late.setdefault(when, []).append((far[part], k, v[far[part]]))
 
+    def _overtake(self, k: int, links: np.ndarray, u: np.ndarray) -> None:
+        """The messages sent at ``k`` on ``links`` arrive (at ``u[links]``) before earlier
+        ones still pending there: drop those, which will arrive older than what is held."""
+        if not links.size:
+            return
+        arrive = u[links]
+        for r in range(1, self.depth):
+            later = links[arrive < k + r]
+            if later.size:
+                row = (k + r) & self.mask
+                self.newest[row, later] = -1
+                self.count[row, later] = 0
+        self.far[links] = arrive
+
     def take(self, k: int, held: np.ndarray, held_sent: np.ndarray) -> int:
-        """Every link takes its freshest message usable at ``k``, if fresher than what it
-        holds (``held``, ``held_sent``: every link's); returns how many links took one."""
+        """Deliver the messages usable at ``k`` into ``held``, ``held_sent`` (every link's):
+        each link keeps the freshest.  Returns how many were delivered."""
         a, b = self.a, self.b
-        row, carried = self.newest[k & self.mask], self.values[k & self.mask]
+        r = k & self.mask
+        row, carried, count = self.newest[r], self.values[r], self.count[r]
         mine, mine_sent = held[a:b], held_sent[a:b]
-        took = np.zeros(b - a, dtype=bool) if k in self.late else None
+        delivered = 0
         for links, sent, values in self.late.pop(k, ()):  # older than every ring entry
-            fresher = sent > mine_sent[links]
-            mine[links[fresher]] = values[fresher]
-            mine_sent[links[fresher]] = sent
-            assert took is not None
-            took[links[fresher]] = True
+            fresher = links[sent > mine_sent[links]]
+            mine[fresher] = values[sent > mine_sent[links]]
+            mine_sent[fresher] = sent
+            delivered += fresher.size
         fresh = row > mine_sent
         np.copyto(mine, carried, where=fresh[:, None])
         np.copyto(mine_sent, row, where=fresh)
+        delivered += int(count.sum())
         row.fill(-1)
-        if took is None:
-            return int(np.count_nonzero(fresh))
-        return int(np.count_nonzero(took | fresh))
+        count.fill(0)
+        return delivered
 
 
 def totals(reports) -> dict[str, int]:

@@ -134,13 +134,27 @@ def _check_place(target: _Target) -> None:
 
 
 def _foreign(directory: Path, files: Iterable[str]) -> list[str]:
-    """Entries of ``directory`` other than regular files named in ``files``, sorted."""
-    ours = set(files)
-    return sorted(
-        entry.name
-        for entry in os.scandir(directory)
-        if entry.name not in ours or not entry.is_file(follow_symlinks=False)
-    )
+    """Entries of ``directory`` other than regular files named in ``files``, sorted.
+
+    A name ``"sub/file"`` stands for ``file`` inside the subdirectory ``sub``,
+    whose entries are checked the same way (``compare --out`` writes one run
+    directory per variant).
+    """
+    top: set[str] = set()
+    inside: dict[str, list[str]] = {}
+    for name in files:
+        head, _, rest = name.partition("/")
+        if rest:
+            inside.setdefault(head, []).append(rest)
+        else:
+            top.add(name)
+    out = []
+    for entry in os.scandir(directory):
+        if entry.name in inside and entry.is_dir(follow_symlinks=False):
+            out += [f"{entry.name}/{x}" for x in _foreign(Path(entry.path), inside[entry.name])]
+        elif entry.name not in top or not entry.is_file(follow_symlinks=False):
+            out.append(entry.name)
+    return sorted(out)
 
 
 def _check_out(target: _Target, files: Iterable[str]) -> None:
@@ -423,6 +437,7 @@ class Outputs:
         directory = self._stage_dir()
         for name, write in writers.items():
             try:
+                (directory / name).parent.mkdir(parents=True, exist_ok=True)
                 with open(directory / name, "xb") as f:
                     write(f)
                     f.flush()

@@ -10,8 +10,8 @@ the channel gathers the messages of an iteration, and one urgent
 (:class:`~agentsim.channels.stream.Stream`, the draws the matrix engine uses
 too), rounds what they carry, and schedules one delivery event per channel,
 send iteration and arrival iteration.  Deliveries of one arrival run in the
-order they were sent, so a receiver keeps the freshest message it got and
-counts the others stale.
+order they were sent, so a receiver keeps the freshest message it got; one
+that arrives older than what its link holds is stale.
 """
 
 from __future__ import annotations
@@ -108,4 +108,4 @@ class LinkChannel(Channel):
 
     def _arrive(self, slots: np.ndarray, sent: int, values: np.ndarray, event: Delivery) -> None:
         k = int(self.env.now)
-        self.stream.log.taken(k, self.index, self.inboxes.deliver(k, slots, sent, values))
+        self.stream.log.delivered(k, self.index, self.inboxes.deliver(slots, sent, values))
