@@ -196,7 +196,10 @@ def test_dask_with_jobs_or_rrd_is_a_usage_error(scenario, tmp_path, capsys):
     rrd = str(tmp_path / "c.rrd")
     args = ["compare", str(scenario), "--vary", "clusters.latency=0,3", "--rrd", rrd]
     assert main([*args, "--executor", "dask://127.0.0.1:8786"]) == 2
-    one_line_error(capsys, "--rrd records the variants here")
+    one_line_error(capsys, "--rrd runs the variants here")
+    args = ["compare", str(scenario), "--vary", "clusters.latency=0,3", "--out", str(tmp_path)]
+    assert main([*args, "--executor", "dask://127.0.0.1:8786"]) == 2
+    one_line_error(capsys, "--out runs the variants here")
 
 
 # --- errors reaching a cluster -----------------------------------------------------------------

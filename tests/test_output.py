@@ -90,7 +90,7 @@ def no_work(monkeypatch):
         (cli, "build_model"),
         (cli, "simulate"),
         (cli_batch, "execute"),
-        (cli_batch, "record_variants"),
+        (cli_batch, "run_here"),
     ]:
         monkeypatch.setattr(module, name, called)
 

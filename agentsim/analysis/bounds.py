@@ -216,13 +216,19 @@ def summary(
     """The numbers of :func:`analyse` as JSON-ready data, with :func:`compare` when ``x`` is given.
 
     Undefined values are ``null`` with a reason (``eta_reason``), never NaN or inf.
-    For another algorithm than Algorithm 1 (``flat``) it says only that the
-    bounds do not apply, and why (``applicable``, ``reason``), and, with ``x``,
-    every bound as not applicable.
+    For another algorithm than Algorithm 1 (``flat``), or channels and a
+    history beyond the paper's, it says only that the bounds do not apply, and
+    why (``applicable``, ``reason``), and, with ``x``, every bound as not
+    applicable.  In the second case ``beyond_the_paper`` lists the reasons
+    one by one (:attr:`~agentsim.analysis.theory.Theory.assumptions`), and
+    ``reason`` is them joined by ``"; "``; for the paper's channels there is
+    no such key.
     """
     th = analyse(model)
     if th.reason is not None:
         data = {"algorithm": th.algorithm, "applicable": False, "reason": th.reason}
+        if th.assumptions:
+            data["beyond_the_paper"] = list(th.assumptions)
         if x is not None:
             data["bounds"] = compare(x, model, known, recorded)
         return data

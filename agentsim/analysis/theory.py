@@ -60,6 +60,7 @@ from dataclasses import dataclass
 import networkx as nx
 import numpy as np
 
+from agentsim.analysis.assumptions import channel_reasons
 from agentsim.analysis.blocks import cluster_blocks
 from agentsim.analysis.spectrum import DENSE_LIMIT, second_singular_value
 from agentsim.delays import iterations_text
@@ -67,6 +68,7 @@ from agentsim.model import Model
 from agentsim.network.weights import weight_problems
 
 __all__ = [
+    "DO_NOT_APPLY",
     "SEPARATION",
     "Theory",
     "analyse",
@@ -89,6 +91,8 @@ SEPARATION = 10.0
 SLACK = 1e-9
 
 NA = "not applicable: "
+#: How ``check`` and ``run`` introduce :attr:`Theory.assumptions`, the channels' reasons.
+DO_NOT_APPLY = "do not apply: "
 
 
 HUGE = 1e150
@@ -268,8 +272,15 @@ class Theory:
     algorithm : str
         The model's algorithm (:mod:`agentsim.algorithms`).
     reason : str or None
-        Why none of Section III applies (another algorithm than Algorithm 1;
-        then the numbers are NaN), None when the model runs Algorithm 1.
+        Why none of Section III applies (another algorithm than Algorithm 1,
+        or :attr:`assumptions`; then every number but ``gamma`` and ``beta``
+        of Algorithm 1 is NaN), None when it does.
+    assumptions : tuple of str
+        Which of the bounds' assumptions about channels and history the model
+        breaks, one phrase each naming its key
+        (:func:`~agentsim.analysis.assumptions.channel_reasons`); empty for the
+        paper's channels.  When not empty, :attr:`reason` is these joined by
+        ``"; "`` (unless another algorithm is the reason already).
     """
 
     iterations: int
@@ -294,6 +305,7 @@ class Theory:
     theorem1: tuple[str | None, ...]
     algorithm: str = "two_time_scale"
     reason: str | None = None
+    assumptions: tuple[str, ...] = ()
 
     @property
     def gamma_over_beta(self) -> float:
@@ -370,15 +382,20 @@ def other_algorithm(model: Model) -> str | None:
     )
 
 
-def _not_algorithm1(model: Model, reason: str) -> Theory:
-    """A :class:`Theory` whose every result is not applicable, for ``reason``."""
+def _not_applicable(model: Model, reason: str, assumptions: tuple[str, ...]) -> Theory:
+    """A :class:`Theory` whose every result is not applicable, for ``reason``.
+
+    ``gamma`` and ``beta`` are the model's when it runs Algorithm 1; every
+    other number is NaN.
+    """
     net = model.network
     r, nan = net.n_clusters, math.nan
     none = (reason,) * r
+    ours = other_algorithm(model) is None
     return Theory(
         iterations=model.iterations,
-        gamma=nan,
-        beta=nan,
+        gamma=model.gamma if ours else nan,
+        beta=model.beta if ours else nan,
         tau=model.leader_delay,
         followers=tuple(s - 1 for s in net.sizes),
         sigma=(nan,) * r,
@@ -398,6 +415,7 @@ def _not_algorithm1(model: Model, reason: str) -> Theory:
         theorem1=none,
         algorithm=model.algorithm.name,
         reason=reason,
+        assumptions=assumptions,
     )
 
 
@@ -405,12 +423,18 @@ def analyse(model: Model, dense_limit: int = DENSE_LIMIT) -> Theory:
     """Compute Section III's quantities for ``model`` and which results apply to it.
 
     For another algorithm than Algorithm 1 (``flat``) nothing applies: every
-    result's reason says so, and :attr:`Theory.reason` too.  ``dense_limit`` is
+    result's reason says so, and :attr:`Theory.reason` too.  Nor does anything
+    beyond the paper's channels and history (:attr:`Theory.assumptions`: drawn
+    latency, loss, outages, quantization, ``history = "zero"``); then the
+    reason is those reasons, joined by ``"; "``.  ``dense_limit`` is
     :func:`second_singular_value`'s, for every ``W_a`` and ``V``.
     """
+    assumptions = channel_reasons(model)
     reason = other_algorithm(model)
+    if reason is None and assumptions:
+        reason = "; ".join(assumptions)
     if reason is not None:
-        return _not_algorithm1(model, reason)
+        return _not_applicable(model, reason, assumptions)
     net = model.network
     used = np.unique(net.schedule.at)
     delta = max(
@@ -507,8 +531,14 @@ def _listed(values: tuple[float, ...]) -> str:
 
 
 def describe(th: Theory) -> list[str]:
-    """What the theory says for a model, one line per quantity (printed by ``agentsim check``)."""
+    """What the theory says for a model, one line per quantity (printed by ``agentsim check``).
+
+    When the channels or the history break the bounds' assumptions, one line
+    ``bounds     do not apply: <reasons>`` stands for the numbers.
+    """
     if th.reason is not None:
+        if th.algorithm == "two_time_scale" and th.assumptions:
+            return [f"bounds     {DO_NOT_APPLY}{th.reason}"]
         return [f"bounds     {NA}{th.reason}"]
     sig = _listed(th.sigma)
     rate = "undefined" if th.eta is None else f"{th.eta:.6g}"

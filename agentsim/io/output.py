@@ -18,10 +18,12 @@ from agentsim.analysis import bounds
 from agentsim.analysis.metrics import MEASURES
 from agentsim.config.scenario import Scenario
 from agentsim.io.transaction import Outputs, Writer, write_files
+from agentsim.model import Model
 from agentsim.result import Result, Trace
 
 __all__ = [
     "RUN_FILES",
+    "channel_model",
     "network_arrays",
     "run_writers",
     "summary",
@@ -63,8 +65,25 @@ def _seconds(k: int | None, dt: float) -> float | None:
     return None if k is None else k * dt
 
 
+def channel_model(model: Model) -> dict:
+    """``media`` (each cluster's, the leaders'), ``faults`` and ``history``, as ``summary.json``
+    gives them: :meth:`~agentsim.channels.spec.Medium.describe` and
+    :meth:`~agentsim.channels.spec.AgentFault.describe` strings, and the history's name."""
+    clusters, leaders = model.media
+    return {
+        "media": {"clusters": [m.describe() for m in clusters], "leaders": leaders.describe()},
+        "faults": [f.describe() for f in model.faults],
+        "history": model.history,
+    }
+
+
 def summary(result: Result, scenario: Scenario, version: str) -> dict:
-    """Everything needed to know what ran and what it measured, as JSON-ready data."""
+    """Everything needed to know what ran and what it measured, as JSON-ready data.
+
+    ``channels`` holds each channel's report by name
+    (:meth:`~agentsim.channels.report.ChannelReport.summary`); ``media``,
+    ``faults`` and ``history`` the channel model (:func:`channel_model`).
+    """
     model = result.model
     times = result.times()
     final = result.measures.final()
@@ -95,6 +114,8 @@ def summary(result: Result, scenario: Scenario, version: str) -> dict:
             for name in MEASURES
         },
         "messages": result.messages or None,
+        "channels": {c.name: c.summary() for c in result.channels},
+        **channel_model(model),
         "assumption_violations": list(model.violations),
         "theory": bounds.summary(model, result.x, result.measures.values, result.recorded),
         "wall_seconds": result.wall_seconds,

@@ -22,16 +22,20 @@ row carries two timelines: ``iteration`` (sequence) and ``sim_time``
 ``network/clusters``               every agent as a node (colour = state), follower links ``G_a``
 ``network/leaders``                the leaders again, with the leader links ``G_C(k)``
 ``events``                         when each cluster, the leaders and the network agree
+``channels/<c>/delivered``         per iteration: messages of channel ``c`` delivered, and
+``channels/<c>/lost``, ``stale``   lost and stale (see :mod:`~agentsim.io.rerun.channels`)
+``channels/<c>/latency``           mean realised latency (s) of the messages sent then
 =================================  ==========================================================
 
 States (and node colours) are logged at the iterations the run records
 (``[time] record_every``), everything else at every iteration; the bounds and
-the theory at the start, whole.  States of ``dim > 1`` have one entity per
-component (``states/leaders/dim_0``, ...).
+the theory at the start, whole; the channels at the end, whole.  States of
+``dim > 1`` have one entity per component (``states/leaders/dim_0``, ...).
 
 Modules: :mod:`~agentsim.io.rerun.recording` (where a recording goes),
 :mod:`~agentsim.io.rerun.sink` (the sink), :mod:`~agentsim.io.rerun.network`
 (the graph), :mod:`~agentsim.io.rerun.bounds` (bounds and theory),
+:mod:`~agentsim.io.rerun.channels` (what happened on the channels),
 :mod:`~agentsim.io.rerun.text` (scenario, events),
 :mod:`~agentsim.io.rerun.blueprint` (layout), :mod:`~agentsim.io.rerun.compare`
 (several variants in one recording), :mod:`~agentsim.io.rerun.common`.

@@ -4,6 +4,12 @@ Left: the leaders (and, in a second tab, every agent) over time, above one
 plot per cluster.  Right: the measures with their bounds (``log10`` and
 linear, in tabs; the per-cluster series in a third), the network graph, and,
 in tabs, the agreement events, the bounds' log, the theory and the scenario.
+
+The channels' series (:mod:`agentsim.io.rerun.channels`: each channel's
+messages delivered, lost and stale, and every channel's latency) are further
+tabs beside the measures when every channel is the paper's, where they only
+count the constant traffic; otherwise they get their own row, under the
+measures, opening on a channel that is not the paper's.
 """
 
 from __future__ import annotations
@@ -12,6 +18,7 @@ from typing import TYPE_CHECKING
 
 import rerun.blueprint as rrb
 
+from agentsim.io.rerun.channels import channel_views
 from agentsim.io.rerun.common import entity
 
 if TYPE_CHECKING:
@@ -53,7 +60,7 @@ def blueprint_container(model: Model, prefix: str = "") -> rrb.Container:
         for a in range(r)
     ]
     below = rrb.Vertical(*clusters) if r <= 3 else rrb.Grid(*clusters, grid_columns=2)
-    measures = rrb.Tabs(
+    measures = [
         _measures(root, "measures_log10", "measures (log10)", corner),
         _measures(root, "measures", "measures", corner),
         rrb.TimeSeriesView(
@@ -61,18 +68,22 @@ def blueprint_container(model: Model, prefix: str = "") -> rrb.Container:
             name="per cluster (log10)",
             plot_legend=corner,
         ),
+    ]
+    channels = channel_views(model, root)
+    network = rrb.GraphView(origin=f"{root}/network", name="network (colour = state)")
+    texts = rrb.Tabs(
+        rrb.TextLogView(origin=f"{root}/events", name="agreement"),
+        rrb.TextLogView(origin=f"{root}/theory/bounds", name="bounds"),
+        rrb.TextDocumentView(origin=f"{root}/theory", name="theory"),
+        rrb.TextDocumentView(origin=f"{root}/scenario", name="scenario"),
     )
-    right = rrb.Vertical(
-        measures,
-        rrb.GraphView(origin=f"{root}/network", name="network (colour = state)"),
-        rrb.Tabs(
-            rrb.TextLogView(origin=f"{root}/events", name="agreement"),
-            rrb.TextLogView(origin=f"{root}/theory/bounds", name="bounds"),
-            rrb.TextDocumentView(origin=f"{root}/theory", name="theory"),
-            rrb.TextDocumentView(origin=f"{root}/scenario", name="scenario"),
-        ),
-        row_shares=[3, 3, 1],
-    )
+    rows: list[rrb.Container | rrb.View]
+    if model.ideal_channels:
+        rows, shares = [rrb.Tabs(*measures, *channels), network, texts], [3, 3, 1]
+    else:
+        rows = [rrb.Tabs(*measures), rrb.Tabs(*channels), network, texts]
+        shares = [3, 2, 2, 1]
+    right = rrb.Vertical(*rows, row_shares=shares)
     left = rrb.Vertical(rrb.Tabs(leaders, everyone), below, row_shares=[2, 3])
     return rrb.Horizontal(left, right, column_shares=[3, 2], name=prefix or None)
 

@@ -19,6 +19,10 @@ it bounds, so that every plot of the series holds it too:
 Where the paper proves nothing (``bound_curves`` says ``"not applicable:
 <reason>"``: ``self_term = "fresh"`` with ``tau > 0``, ``tau_a > 0``, a violated
 assumption or condition), nothing is plotted and the log entry gives the reason.
+When the channels or the history are not the paper's (drawn latency, loss,
+outages, quantization, ``history = "zero"``), no bound is plotted, and each
+entry says the bounds ``do not apply: <reasons>``
+(:attr:`~agentsim.analysis.theory.Theory.assumptions`).
 """
 
 from __future__ import annotations
@@ -132,13 +136,17 @@ def log_bounds(recording: rr.RecordingStream, root: str, model: Model) -> list[B
     curves = bounds.bound_curves(th)
     plotted = plotted_bounds(model, curves)
     index = time_index(np.arange(model.iterations + 1), model.dt)
+    beyond = th.algorithm == "two_time_scale" and bool(th.assumptions)
     texts, levels = [], []
     for b in plotted:
         label, result = b.name.split(": ", 1)
         if isinstance(b.curve, str):
-            texts.append(
-                f"no {label} ({result}) is plotted: the paper proves nothing here, {b.curve}"
+            why = (
+                f"the paper's bounds {theory.DO_NOT_APPLY}{th.reason}"
+                if beyond
+                else f"the paper proves nothing here, {b.curve}"
             )
+            texts.append(f"no {label} ({result}) is plotted: {why}")
             levels.append("WARN")
             continue
         lines = rr.SeriesLines(names=b.name, colors=rgba(b.colour, _ALPHA), widths=_WIDTH)

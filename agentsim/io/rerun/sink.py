@@ -19,6 +19,7 @@ import rerun as rr
 from agentsim.analysis.metrics import MEASURES
 from agentsim.io.rerun.blueprint import default_blueprint
 from agentsim.io.rerun.bounds import log_bounds
+from agentsim.io.rerun.channels import log_channels
 from agentsim.io.rerun.common import (
     MEASURE_COLOURS,
     PALETTE,
@@ -154,7 +155,7 @@ class RerunSink(Sink):
         log_bounds(self.recording, self.root, model)
         log_network(self.recording, self.root, model)
         if self.scenario is not None:
-            log_scenario(self.recording, self.root, self.prefix, self.scenario)
+            log_scenario(self.recording, self.root, self.prefix, self.scenario, model)
         if self.blueprint:
             self.recording.send_blueprint(default_blueprint(model, self.prefix))
 
@@ -180,14 +181,16 @@ class RerunSink(Sink):
             self._last = now
 
     def finish(self, result: Result) -> None:
-        """Send what is left (or, when not live, the whole run), then the agreement events.
+        """Send what is left (or, when not live, the whole run), the channels, the events.
 
         Not live, the states are ``result.x`` at the iterations
         ``result.recorded``, and the measures (per cluster too:
         ``result.measures.cluster_intra``) are those of every iteration.
-        Whether a measure *stays* within tolerance to the end is known only
-        once the run is over, so the events are logged here, placed on both
-        timelines at the iteration they name.
+        What happened on the channels (``result.channels``) and whether a
+        measure *stays* within tolerance to the end are known only once the
+        run is over, so the channels' series
+        (:func:`~agentsim.io.rerun.channels.log_channels`) and the events are
+        logged here, placed on both timelines at the iterations they name.
         """
         if self.live:
             self._flush()
@@ -196,6 +199,7 @@ class RerunSink(Sink):
             m = np.stack([result.measures.values[name] for name in MEASURES], axis=1)
             ks = np.arange(self._started.iterations + 1)
             self._send_measures(ks, m, result.measures.cluster_intra)
+        log_channels(self.recording, self.root, result.channels, self._started.dt)
         log_events(self.recording, self.root, result)
 
     # -- extra series -------------------------------------------------------

@@ -1,7 +1,9 @@
 """A recording's words: the scenario that produced it, and when the network agreed.
 
 ``scenario`` is the resolved scenario as a Markdown document (also a recording
-property, so a file says what produced it); ``events`` has one log entry per
+property, so a file says what produced it), headed by the channel model: each
+channel's medium, the outages, the initial history, and whether the paper's
+bounds apply to them (:mod:`agentsim.analysis.assumptions`); ``events`` has one log entry per
 cluster, one for the leaders and one for the whole network, at the iteration
 from which that group stays within tolerance to the end of the run, or a
 warning at the last iteration when it never does.
@@ -16,26 +18,56 @@ import numpy as np
 import rerun as rr
 
 from agentsim import __version__
+from agentsim.analysis.assumptions import channel_lines, channel_reasons
 from agentsim.analysis.metrics import time_to_tolerance
+from agentsim.analysis.theory import DO_NOT_APPLY
 from agentsim.io.rerun.common import columns, static, time_index
 
 if TYPE_CHECKING:
     from agentsim.config.scenario import Scenario
+    from agentsim.model import Model
     from agentsim.result import Result
 
-__all__ = ["agreement_events", "log_events", "log_scenario"]
+__all__ = ["agreement_events", "channel_section", "log_events", "log_scenario"]
 
 
-def log_scenario(recording: rr.RecordingStream, root: str, prefix: str, scenario: Scenario) -> None:
+def channel_section(model: Model) -> str:
+    """The channel model as Markdown: a list of media, outages and history, then the bounds.
+
+    The last item says the paper's bounds apply to these channels, or
+    ``do not apply: <reasons>`` (:func:`~agentsim.analysis.assumptions.channel_reasons`).
+    """
+    items = [
+        f"- {text}" if aspect == "channels" else f"- {aspect}: {text}"
+        for aspect, text in channel_lines(model)
+    ]
+    reasons = channel_reasons(model)
+    if reasons:
+        items.append(f"- the paper's bounds {DO_NOT_APPLY}" + "; ".join(reasons))
+    else:
+        items.append("- the paper's channels and history: its bounds' assumptions about them hold")
+    return "## Channels\n\n" + "\n".join(items) + "\n"
+
+
+def log_scenario(
+    recording: rr.RecordingStream,
+    root: str,
+    prefix: str,
+    scenario: Scenario,
+    model: Model | None = None,
+) -> None:
     """Log ``scenario`` as a document under ``root`` and as the property ``agentsim <prefix>``.
 
-    A recording without a prefix (one run) is also named after the scenario.
+    With ``model``, the document opens with its channel model
+    (:func:`channel_section`).  A recording without a prefix (one run) is
+    also named after the scenario.
     """
     resolved = json.dumps(scenario.to_dict(), indent=2)
+    channels = "" if model is None else channel_section(model) + "\n"
     text = (
         f"# {scenario.name}\n\n{scenario.description}\n\n"
         f"Source `{scenario.source}`, seed {scenario.seed}, agentsim {__version__}.\n\n"
-        f"```json\n{resolved}\n```\n"
+        f"{channels}## Resolved scenario\n\n```json\n{resolved}\n```\n"
     )
     static(recording, f"{root}/scenario", rr.TextDocument(text, media_type=rr.MediaType.MARKDOWN))
     recording.send_property(
