@@ -45,10 +45,13 @@ FORBIDDEN = {
     "configuration": ("agentsim.config",),
     "batch runs": (
         "agentsim.batch",  # sweep, executors, compare, expect
-        "agentsim.reproduce",  # runs the paper's claims as sweeps
+        # runs the paper's claims as sweeps; choices, choices_render: the grid of the
+        # choices the paper leaves open
+        "agentsim.reproduce",
     ),
     "I/O": ("agentsim.io",),  # output, transaction, sweep_output, rerun/
-    "the command line": ("agentsim.cli",),  # main, batch, progress, listing
+    "figures": ("agentsim.plot",),  # load, backend, run, sweep, compare: imports matplotlib
+    "the command line": ("agentsim.cli",),  # main, batch, plot, progress, listing
 }
 """What the core must not import, by layer."""
 
@@ -56,6 +59,7 @@ SUPPORT = (
     "agentsim",  # the package: its public API, imports everything
     "agentsim.errors",
     "agentsim.analysis",  # the package, which imports none of its modules
+    "agentsim.analysis.assumptions",
     "agentsim.analysis.theory",
     "agentsim.analysis.spectrum",
     "agentsim.analysis.blocks",
@@ -274,3 +278,35 @@ def test_moved_classes_keep_their_old_names(module, name):
     from agentsim import errors
 
     assert getattr(importlib.import_module(module), name) is getattr(errors, name)
+
+
+def _third_party(module: str) -> set[str]:
+    """The top-level names of every package ``module`` imports, anywhere in its source."""
+    tree = ast.parse(MODULES[module].read_text(), filename=str(MODULES[module]))
+    found: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            found.update(alias.name.split(".")[0] for alias in node.names)
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            found.add(node.module.split(".")[0])
+    return found
+
+
+def test_only_agentsim_plot_imports_matplotlib_and_only_when_drawing():
+    """The core never imports matplotlib, nor anything but :mod:`agentsim.plot` and the
+    report's figures (:mod:`agentsim.reproduce.figures`, under ``TYPE_CHECKING``); they
+    import it inside functions only (tests/test_plot.py checks that importing the CLI
+    does not load it)."""
+    users = sorted(m for m in MODULES if "matplotlib" in _third_party(m))
+    drawing = ("agentsim.plot", "agentsim.reproduce.figures")
+    assert users and all(_within(m, drawing) for m in users), users
+    assert not [m for m in users if _within(m, CORE)]
+    for module in users:
+        tree = ast.parse(MODULES[module].read_text())
+        on_import = {
+            alias.name.split(".")[0] if isinstance(node, ast.Import) else node.module or ""
+            for node in _executed(tree.body)
+            if isinstance(node, ast.Import | ast.ImportFrom)
+            for alias in node.names
+        }
+        assert not any(name.startswith("matplotlib") for name in on_import), module

@@ -27,8 +27,10 @@ from typing import NoReturn
 
 from agentsim import __version__
 from agentsim.analysis import theory
+from agentsim.analysis.assumptions import channel_lines, channel_reasons
 from agentsim.analysis.metrics import MEASURES
 from agentsim.cli import batch
+from agentsim.cli import plot as plot_command
 from agentsim.cli.listing import LIMIT, per_cluster
 from agentsim.cli.progress import Progress, print_above
 from agentsim.config.build import build_model
@@ -96,6 +98,7 @@ def describe(scenario: Scenario, model: Model) -> list[str]:
         f"delays     leaders tau = {model.leader_latency:g} s -> "
         f"{iterations_text(model.leader_delay)} iterations; "
         f"clusters tau_a = {delays} iterations",
+        *(f"{aspect:10} {text}" for aspect, text in channel_lines(model)),
         f"algorithm  {model.algorithm.describe()}",
         f"time       {model.iterations} iterations of dt = {model.dt:g} s "
         f"({model.iterations * model.dt:g} s); states of dim {model.dim}",
@@ -109,7 +112,12 @@ def describe(scenario: Scenario, model: Model) -> list[str]:
 
 
 def report(result: Result) -> list[str]:
-    """The summary ``run`` prints: what ran, when each measure reached tolerance, cost."""
+    """The summary ``run`` prints: what ran, when each measure reached tolerance, cost.
+
+    One ``channel`` line per channel (:meth:`~agentsim.channels.report.ChannelReport.line`),
+    and, when the channels or the history take the run beyond the paper's
+    bounds, a ``bounds     do not apply: <reasons>`` line.
+    """
     model = result.model
     times = result.times()
     final = result.measures.final()
@@ -127,9 +135,17 @@ def report(result: Result) -> list[str]:
     ]
     if result.messages:
         m = result.messages
+        lost = sum(c.lost for c in result.channels)
+        stale = sum(c.stale for c in result.channels)
+        dropped = f", {lost} lost, {stale} stale" if lost or stale else ""
         lines.append(
             f"messages   {m['sent']} sent, {m['delivered']} delivered, {m['in_flight']} in flight"
+            + dropped
         )
+    lines += [f"channel    {c.line()}" for c in result.channels]
+    beyond = channel_reasons(model)
+    if beyond and theory.other_algorithm(model) is None:
+        lines.append(f"bounds     {theory.DO_NOT_APPLY}{'; '.join(beyond)}")
     lines.append(f"wall       {result.wall_seconds:.3f} s")
     return lines
 
@@ -211,6 +227,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     scenario_args(check)
     batch.add_parsers(sub, scenario_args)
+    plot_command.add_parser(sub)
     return parser
 
 
@@ -330,7 +347,7 @@ def _sigterm_as_interrupt() -> Iterator[None]:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``agentsim`` console script; returns the exit status."""
     args = _parser().parse_args(argv)
-    commands = {"run": _run, "check": _check, **batch.COMMANDS}
+    commands = {"run": _run, "check": _check, **batch.COMMANDS, **plot_command.COMMANDS}
     with _one_line_warnings(), _sigterm_as_interrupt():
         try:
             return commands[args.command](args)
