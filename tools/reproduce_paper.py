@@ -4,6 +4,7 @@ Usage (from anywhere; agentsim installed with ``pip install -e .``)::
 
     .venv/bin/python tools/reproduce_paper.py            # rewrite REPRODUCTION.md
     .venv/bin/python tools/reproduce_paper.py --check    # exit 1 if REPRODUCTION.md is stale
+    .venv/bin/python tools/reproduce_paper.py --grid --jobs 2   # first rerun the choices grid
 
 The claims, their rules and the renderer are :mod:`agentsim.reproduce`; this is
 its command line.
@@ -17,6 +18,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from agentsim import reproduce
+from agentsim.reproduce import choices
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = ROOT / "scenarios"
@@ -34,7 +36,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument(
         "--out", type=Path, default=OUTPUT, help="where to write (default: %(default)s)"
     )
+    parser.add_argument(
+        "--grid",
+        action="store_true",
+        help="first rerun the grid of unspecified choices (minutes) and rewrite "
+        f"{choices.DATA.relative_to(ROOT)}",
+    )
+    parser.add_argument("--jobs", type=int, default=2, help="processes for --grid (%(default)s)")
     args = parser.parse_args(argv)
+    if args.grid:
+        command = f".venv/bin/python tools/reproduce_paper.py --grid --jobs {args.jobs}"
+        grid = choices.measure(SCENARIOS, args.jobs, command=command)
+        choices.save(grid)
+        print(f"grid: {grid.runs} runs in {grid.seconds:.0f} s; wrote {choices.DATA}")
     return reproduce.write_or_check(render(), args.out, args.check, "tools/reproduce_paper.py")
 
 

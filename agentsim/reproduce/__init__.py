@@ -5,9 +5,14 @@
   which runs a claim's sweeps;
 - :mod:`~agentsim.reproduce.render`: the one renderer, claims and measured results to Markdown;
 - :mod:`~agentsim.reproduce.paper`: the claims of the paper's Section IV (:data:`CLAIMS`);
+- :mod:`~agentsim.reproduce.beyond`: time to agreement against jitter, loss and
+  quantization (not a claim of the paper);
 - :mod:`~agentsim.reproduce.baseline`: what the two-time-scale method buys over the flat
   baseline (not a claim of the paper);
-- :mod:`~agentsim.reproduce.theory`: the Section III part (the bounds' counterexamples).
+- :mod:`~agentsim.reproduce.theory`: the Section III part (the bounds' counterexamples);
+- :mod:`~agentsim.reproduce.choices`: every claim over a grid of the choices the paper leaves
+  open, cached in ``reproduce/data/choices.json``
+  (:mod:`~agentsim.reproduce.choices_render` renders it).
 
 ``tools/reproduce_paper.py`` and ``tools/reproduce_theory.py`` are the command lines.
 """
@@ -18,7 +23,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from agentsim.reproduce import baseline, theory
+from agentsim.reproduce import baseline, beyond, choices_render, theory
 from agentsim.reproduce.claims import Claim, Measured, measure
 from agentsim.reproduce.paper import CLAIMS, HEADER
 from agentsim.reproduce.render import render_report
@@ -34,7 +39,9 @@ def report(scenarios: Path, claims: Sequence[Claim] = CLAIMS) -> str:
     wall times, dates or versions, so the same code and scenarios give the same bytes.
     """
     measured = [measure(claim, scenarios) for claim in claims]
-    tail = [*baseline.section(scenarios), "", *theory.section(scenarios)]
+    tail = [*choices_render.section(), ""]  # the grid, from its cached verdicts
+    tail += [*baseline.section(scenarios), "", *beyond.section(scenarios), ""]
+    tail += theory.section(scenarios)
     return render_report(HEADER, claims, measured, tail)
 
 

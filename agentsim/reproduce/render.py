@@ -15,6 +15,7 @@ from pathlib import Path
 
 from agentsim.config.scenario import Scenario
 from agentsim.io.sweep_output import table
+from agentsim.reproduce import figures
 from agentsim.reproduce.claims import (
     READINGS,
     Check,
@@ -123,6 +124,7 @@ def render_claim(claim: Claim, measured: Measured) -> tuple[list[str], dict[str,
     blocks = [
         [f"## {claim.id}. {claim.title}"],
         [f"**Paper** {claim.paper}"],
+        *figures.blocks(claim.id),  # its figure, beside the paper's words (docs/figures/)
         [f"**Setting:** {setting(measured.scenario)}{_text(claim.setting_note, measured)}"],
     ]
     for t in claim.tables:
