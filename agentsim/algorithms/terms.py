@@ -194,6 +194,10 @@ class LinearUpdate:
         total = sum(terms[1:], start=terms[0]) if terms else sp.csr_array((n, n))
         return sp.coo_array(total)
 
+    def link_count(self, channel: str) -> int:
+        """How many links ``j -> i`` carry messages on ``channel`` (over all schedule entries)."""
+        return int(sp.csr_array(self._links(channel)).nnz)
+
     def receivers(self, channel: str) -> dict[int, list[int]]:
         """``{sender: receivers}`` on ``channel``, senders and receivers in id order."""
         links = self._links(channel)

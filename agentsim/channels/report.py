@@ -200,7 +200,7 @@ def constant_reports(update: LinearUpdate, iterations: int) -> tuple[ChannelRepo
     out = []
     for name, (latency, delay) in update.channels().items():
         terms = [t for t in update.messages if t.channel == name]
-        links = sum(len(rs) for rs in update.receivers(name).values())
+        links = update.link_count(name)
         medium = terms[0].medium or Medium.constant(latency)
         k = np.arange(iterations)
         delivered = np.where(k >= delay, links, 0).astype(np.int64)
