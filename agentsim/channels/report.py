@@ -29,7 +29,7 @@ if TYPE_CHECKING:
     from agentsim.algorithms.terms import LinearUpdate
     from agentsim.channels.spec import Medium
 
-__all__ = ["ChannelLog", "ChannelReport", "constant_reports"]
+__all__ = ["ChannelLog", "ChannelReport", "constant_reports", "totals"]
 
 COUNTS = ("sent", "delivered", "lost", "stale", "in_flight")
 
@@ -228,3 +228,8 @@ def constant_reports(update: LinearUpdate, iterations: int) -> tuple[ChannelRepo
             )
         )
     return tuple(out)
+
+
+def totals(reports: Sequence[ChannelReport]) -> dict[str, int]:
+    """The message counts of a run over all its channels (``sent``, ``delivered``, ...)."""
+    return {key: sum(getattr(r, key) for r in reports) for key in COUNTS}

@@ -185,16 +185,13 @@ class Stream:
         self._usable = np.empty(n, dtype=np.int64)
         self._scratch = (*(np.empty(n) for _ in range(4)), np.empty(n, dtype=bool))
         self._bad = np.zeros(n, dtype=bool)  # Gilbert-Elliott state per link
-        self._fifo = np.zeros(n, dtype=bool)
         self._last = np.full(n, -1, dtype=np.int64)  # fifo: the last message's usable
         self._step = np.zeros(n)
         self._dithered = np.zeros(n, dtype=bool)
         for (a, b), medium in zip(self.ranges, self.media, strict=True):
-            self._fifo[a:b] = medium.order == "fifo"
             if medium.quantize is not None:
                 self._step[a:b] = medium.quantize.step
                 self._dithered[a:b] = medium.quantize.mode == "dither"
-        self._any_fifo = bool(self._fifo.any())
         self._quantized = bool(self._step.any())
         self._dither = np.zeros((n, dim)) if self._dithered.any() else None
         self._agent_faults = [
@@ -273,7 +270,7 @@ class Stream:
         silent: list[np.ndarray],
     ) -> None:
         """Channel ``c``'s usable iterations at ``k``, fifo hold, losses; then count them."""
-        seg = self.usable_of(a, b)
+        seg = self._usable[a:b]
         np.add(self._delay[a:b], k, out=seg)
         ok: np.ndarray | bool = True
         n_lost = n_silent = 0
@@ -315,10 +312,6 @@ class Stream:
                 float(seconds.max(where=ok, initial=-np.inf)),
             )
         self.log.record(k, c, (b - a) - n_silent, n_lost, stats, hist)
-
-    def usable_of(self, a: int, b: int) -> np.ndarray:
-        """The view of the usable buffer over links ``[a, b)``."""
-        return self._usable[a:b]
 
     def _delays(self, a: int, b: int) -> None:
         """``_delay[a:b]`` from ``_latency[a:b]``, in place."""

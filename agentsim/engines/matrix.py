@@ -31,7 +31,7 @@ from __future__ import annotations
 import numpy as np
 
 from agentsim.algorithms import LinearUpdate, Rows
-from agentsim.channels.report import COUNTS, constant_reports
+from agentsim.channels.report import constant_reports, totals
 from agentsim.channels.stream import NOT_SENT, by_arrival
 from agentsim.engines.base import (
     Recorder,
@@ -46,7 +46,7 @@ from agentsim.model import Model
 from agentsim.result import Result
 from agentsim.sinks import Sink
 
-__all__ = ["run", "run_links", "totals"]
+__all__ = ["Arrivals", "run", "run_links"]
 
 
 def products(model: Model, update: LinearUpdate | None = None) -> list[tuple[int, Rows]]:
@@ -241,8 +241,9 @@ class Arrivals:
         mine, mine_sent = held[a:b], held_sent[a:b]
         delivered = 0
         for links, sent, values in self.late.pop(k, ()):  # older than every ring entry
-            fresher = links[sent > mine_sent[links]]
-            mine[fresher] = values[sent > mine_sent[links]]
+            newer = sent > mine_sent[links]
+            fresher = links[newer]
+            mine[fresher] = values[newer]
             mine_sent[fresher] = sent
             delivered += fresher.size
         fresh = row > mine_sent
@@ -252,8 +253,3 @@ class Arrivals:
         row.fill(-1)
         count.fill(0)
         return delivered
-
-
-def totals(reports) -> dict[str, int]:
-    """The message counts of a run over all its channels (``sent``, ``delivered``, ...)."""
-    return {key: sum(getattr(r, key) for r in reports) for key in COUNTS}

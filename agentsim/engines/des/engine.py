@@ -32,7 +32,7 @@ from functools import partial
 
 import simpy
 
-from agentsim.channels.report import constant_reports
+from agentsim.channels.report import constant_reports, totals
 from agentsim.engines.base import (
     Recorder,
     before_start,
@@ -45,7 +45,6 @@ from agentsim.engines.des.channels import Channel, TracedChannel
 from agentsim.engines.des.links import LinkChannel
 from agentsim.engines.des.scheduler import Scheduler
 from agentsim.engines.inbox import Inboxes, Rule
-from agentsim.engines.matrix import totals
 from agentsim.engines.trace import Chunks, Tap
 from agentsim.model import Model
 from agentsim.result import Result
