@@ -663,3 +663,20 @@ def test_another_channel_seed_changes_the_trajectory_not_the_network_or_initial_
     ideal = over(m0, leaders=Medium.constant(3.0), clusters=Medium.constant(1.0))
     assert ideal.ideal_channels
     assert run(ideal, "des").x.tobytes() == run(m0, "des").x.tobytes()
+
+
+def test_delays_beyond_the_matrix_arrival_ring_wait_apart_and_still_agree():
+    """Latencies up to 150 s: longer than the matrix engine's arrival ring (DEPTH iterations),
+    so those messages wait in its late list; both engines, the trace and the counts agree."""
+    from agentsim.engines.matrix import DEPTH
+
+    leaders = Medium(Latency(Uniform(0.0, 150.0)), loss=Bernoulli(0.1))
+    m = over(base(240), leaders=leaders, seed=3)
+    des, matrix = run(m, "des"), run(m, "matrix")
+    late = (des.trace.usable - des.trace.sent >= DEPTH) & (des.trace.usable < m.iterations)
+    assert late.sum() > 50
+    np.testing.assert_allclose(des.x, matrix.x, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(recompute(m, des.trace), matrix.x, rtol=0, atol=1e-12)
+    assert des.messages == matrix.messages and des.messages["stale"] > 0
+    for a, b in zip(des.channels, matrix.channels, strict=True):
+        assert a.summary() == b.summary()
