@@ -17,7 +17,7 @@ from agentsim.model import Model
 
 __all__ = ["LOST", "Result", "Trace"]
 
-#: ``usable`` of a message that was lost (never delivered); no channel loses one yet.
+#: ``usable`` of a message that was lost (never delivered).
 LOST = -1
 
 _FIELDS = ("sender", "receiver", "sent", "usable")
@@ -108,7 +108,9 @@ class Result:
         Wall-clock time of the simulation (not of building the network).
     messages : dict of str to int
         Point-to-point messages ``sent``, ``delivered`` and ``in_flight`` at the
-        end; empty for the matrix engine, which passes no messages.
+        end, and over drawn channels also ``lost`` and ``stale`` (both engines);
+        empty for the matrix engine on the paper's channels, where it passes no
+        messages (:attr:`channels` has the counts either way).
     trace : Trace or None
         Every point-to-point message, when the run was asked for it; else None.
     channels : tuple of ChannelReport

@@ -13,13 +13,16 @@ which would cost more than all the messaging.
 
 Agents keep their own states ``x(k - H + 1) .. x(k)`` in a ring of ``H`` rows:
 row ``k % H`` of an array ``(H, N, dim)`` the engine owns, column ``i`` for
-agent ``i``.  Every row starts as ``x(0)``, which is also the model's value of
-``x(t)`` for ``t <= 0``.  ``H`` is the longest delay, capped at the run's
-``iterations``, plus one, so a message can carry a read-only view of its ring
-row instead of a copy: no stored message is in flight longer than ``H - 1``
-iterations (a channel never stores one arriving after the last update), and
-delivery (phase 2) copies it into the inbox before the update of that
-iteration (phase 3) overwrites the row.
+agent ``i``.  Row 0 starts as ``x(0)``, every other row as the model's value of
+``x(t)`` for ``t < 0`` (:func:`~agentsim.engines.base.before_start`).  ``H`` is
+the longest delay, capped at the run's ``iterations``, plus one, so on the
+paper's channels a message can carry a read-only view of its ring row instead
+of a copy: no stored message is in flight longer than ``H - 1`` iterations (a
+channel never stores one arriving after the last update), and delivery
+(phase 2) copies it into the inbox before the update of that iteration
+(phase 3) overwrites the row.  Over drawn channels a message can travel
+longer than that, so :class:`~agentsim.engines.des.links.LinkChannel` copies
+the states when it dispatches them.
 """
 
 from __future__ import annotations

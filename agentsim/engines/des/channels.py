@@ -9,8 +9,9 @@ event per channel and arrival iteration, not one event per message.
 
 Delivery writes into :class:`Inboxes`: for every link ``sender -> receiver``,
 the freshest state received so far (largest send iteration) and its send
-iteration.  Before the first message arrives a link holds the sender's
-initial value, as MODEL.md prescribes (``x(t) = p`` for ``t <= 0``).
+iteration.  Before the first message arrives a link holds what MODEL.md
+prescribes for ``t < 0``: the sender's initial value, or zero with
+``history = "zero"`` (:mod:`agentsim.engines.inbox`).
 
 A :class:`TracedChannel` is a channel that also reports every message to a
 :class:`~agentsim.engines.trace.Tap`; the engine uses it only when the run is
