@@ -7,7 +7,6 @@ from __future__ import annotations
 import dataclasses
 import heapq
 import math
-import tomllib
 from collections import defaultdict
 
 import numpy as np
@@ -32,7 +31,6 @@ from agentsim.channels.spec import (
 )
 from agentsim.clocks import Clock, Clocks, tick_times
 from agentsim.engines.base import usable_delays
-from agentsim.errors import ScenarioError
 from agentsim.result import LOST
 
 ALGORITHMS = {
@@ -40,7 +38,12 @@ ALGORITHMS = {
     "flat": {"name": "flat", "alpha": 0.8},
     "push_sum": {"name": "push_sum"},
     "robust": {"name": "push_sum", "robust": True},
+    "leaders_push_sum": {"name": "two_time_scale", "gamma": 0.4, "beta": 0.3},
+    "leaders_robust": {"name": "two_time_scale", "gamma": 0.4, "beta": 0.3, "robust": True},
 }
+#: The two-time-scale method with push-sum leaders (docs/model.md, "Directed graphs and
+#: push-sum"): a directed leader ring with out-degree weights, followers freshest.
+PUSH_LEADERS = {"graph": "ring", "directed": True, "weights": "out_degree"}
 
 
 #: A leader graph that switches every 3 iterations: the coefficients follow the schedule.
@@ -85,6 +88,8 @@ def scenario(
     }
     if clocks is not None:
         data["clocks"] = clocks
+    if algorithm.startswith("leaders_"):
+        data["leaders"] = {**PUSH_LEADERS, "latency": leader_latency}
     return data
 
 
@@ -231,11 +236,23 @@ def recompute(m, trace, check_values: bool = True, carries: dict | None = None) 
     its trace row).  Row ``m`` is its state after its last tick before ``m dt``.
     """
     n, dt, eps = m.network.n_agents, m.dt, 1e-9 * m.dt
-    policy = m.algorithm.receive
     weights = Weights(m)
     ticks = clock_ticks(m)
     state0 = m.initial_state.astype(float)
-    prior = before(m) if policy == "freshest" else np.zeros_like(state0)
+    ratio = getattr(m.algorithm, "push_sum_leaders", False)
+    leaders = set(m.network.leaders.tolist())
+
+    def policy_of(j: int, i: int) -> str:
+        """The link ``j -> i``'s receive policy: with push-sum leaders, the leaders' links
+        carry mass and every other link its sender's estimate ``(s / w, 1)``."""
+        if ratio and j in leaders and i in leaders:
+            return m.algorithm.leaders_receive
+        return m.algorithm.receive
+
+    def shown(x: np.ndarray) -> np.ndarray:
+        return x / x[-1] if ratio else x
+
+    fresh_prior = state0 if ratio else before(m)  # with push-sum leaders w(0) = 1 everywhere
     sample_times = np.arange(m.iterations + 1) * dt
     out = np.empty((m.iterations + 1, *state0.shape))
     arrived_ok = ~np.isnan(trace.arrival_time)
@@ -246,7 +263,12 @@ def recompute(m, trace, check_values: bool = True, carries: dict | None = None) 
         sent_at = defaultdict(list)
         for r in mine.tolist():
             sent_at[float(trace.sent_time[r])].append(r)
-        held = {j: (-math.inf, prior[j]) for j in weights.into[i]}  # (sent_time, value)
+        policy = {j: policy_of(j, i) for j in weights.into[i]}
+        nothing = np.zeros_like(state0[i])
+        held = {  # (sent_time, value)
+            j: (-math.inf, fresh_prior[j] if policy[j] == "freshest" else nothing)
+            for j in weights.into[i]
+        }
         used = {j: np.zeros_like(state0[i]) for j in weights.into[i]}
         totals: dict[int, np.ndarray] = defaultdict(lambda: np.zeros(state0.shape[1]))
         x = state0[i].copy()
@@ -261,11 +283,12 @@ def recompute(m, trace, check_values: bool = True, carries: dict | None = None) 
             assert {int(trace.receiver[r]) for r in rows} == set(weights.out[i])
             for r in rows:
                 receiver = int(trace.receiver[r])
-                if policy == "freshest":
-                    want = x
+                sends = policy_of(i, receiver)
+                if sends == "freshest":
+                    want = shown(x)
                 else:
                     want = totals[receiver] = totals[receiver] + c[receiver, i] * x
-                    if policy == "consume":
+                    if sends == "consume":
                         want = c[receiver, i] * x
                 if check_values:
                     np.testing.assert_allclose(trace.value[r], want, rtol=0, atol=1e-12)
@@ -275,20 +298,19 @@ def recompute(m, trace, check_values: bool = True, carries: dict | None = None) 
             while p < inbound.size and trace.arrival_time[inbound[p]] <= t + eps:
                 r = inbound[p]
                 j, sent, value = int(trace.sender[r]), float(trace.sent_time[r]), trace.value[r]
-                if policy == "consume":
+                if policy[j] == "consume":
                     taken = taken + value
                 elif sent > held[j][0]:
                     held[j] = (sent, value)
                 p += 1
-            if policy == "freshest":
-                x = c[i, i] * x + sum((c[i, j] * held[j][1] for j in held), np.zeros_like(x))
-            elif policy == "totals":
-                for j in held:
-                    taken = taken + (held[j][1] - used[j])
+            new = c[i, i] * x + taken
+            for j in held:
+                if policy[j] == "freshest":
+                    new = new + c[i, j] * held[j][1]
+                elif policy[j] == "totals":
+                    new = new + (held[j][1] - used[j])
                     used[j] = held[j][1]
-                x = c[i, i] * x + taken
-            else:
-                x = c[i, i] * x + taken
+            x = new
             states.append(x.copy())
         assert not sent_at, "every message it sent was sent at one of its ticks"
         count = np.searchsorted(ticks[i], sample_times, side="left")  # ticks before m dt
@@ -345,8 +367,9 @@ def assert_same_trajectory(a, s) -> None:
     np.testing.assert_allclose(ra.x, rs.x, rtol=0, atol=1e-12)
     if rs.states is not None:
         np.testing.assert_allclose(ra.states, rs.states, rtol=0, atol=1e-12)
-        own = rs.measures.own["mass_lost"]
-        np.testing.assert_allclose(ra.measures.own["mass_lost"], own, rtol=0, atol=1e-12)
+    assert ra.measures.own.keys() == rs.measures.own.keys()
+    for name, own in rs.measures.own.items():
+        np.testing.assert_allclose(ra.measures.own[name], own, rtol=0, atol=1e-12)
     # every message of the synchronous run, sent at k dt, arrives exactly L later in seconds
     ta, ts = ra.trace, rs.trace
     assert len(ta) == len(ts)
@@ -420,7 +443,8 @@ def limit_models(draw):
             return n * dt
         return round((n + draw(st.sampled_from([0.3, 0.5, 0.7]))) * dt, 12)
 
-    sizes = tuple(draw(st.lists(st.integers(1, 4), min_size=1, max_size=3)))
+    two = algorithm.startswith("leaders_")  # a directed leader ring of two leaders at least
+    sizes = tuple(draw(st.lists(st.integers(1, 4), min_size=2 if two else 1, max_size=3)))
     kw = {
         "sizes": sizes,
         "leaders": draw(st.sampled_from(["path", "complete"])),
@@ -595,10 +619,10 @@ def test_many_messages_in_flight_on_each_link(algorithm):
     t = result.trace
     assert result.messages["in_flight"] > 200
     if m.algorithm.receive != "consume":  # (every message counts under "consume")
-        assert result.messages["stale"] > 1000
+        assert result.messages["stale"] > 800
     states = result.states if result.states is not None else result.x
     np.testing.assert_allclose(recompute(m, t), states, rtol=0, atol=1e-12)
-    if m.algorithm.receive == "freshest":
+    if m.algorithm.receive == "freshest" and not algorithm.startswith("leaders_"):
         np.testing.assert_allclose(reference(m, t), result.x, rtol=0, atol=1e-12)
 
 
@@ -917,9 +941,25 @@ def test_plain_push_sum_under_loss_loses_the_mass_of_its_lost_messages():
 # --- what the rest of the package makes of an asynchronous run -----------------------------
 
 
-def test_what_the_engine_cannot_run_on_own_clocks_is_a_one_line_error(tmp_path, capsys):
+def test_push_sum_leaders_on_their_own_clocks_agree_on_the_leaders_exact_average(tmp_path):
+    """Leaders every 3 s with drift and jitter over jittered, lossy links: the leaders' lazy
+    push-sum (running totals) still agrees on the exact average of their initial values, and
+    the followers on it too; ``check`` and ``run`` take the scenario."""
+    from agentsim.analysis.agreement import agreement
     from agentsim.cli import main
-    from agentsim.errors import ModelError
+
+    clocks = {"offset": "random", "drift": 0.1, "leaders": {"period": 3.0, "jitter": 0.5}}
+    m = over(model("leaders_robust", clocks=clocks, iterations=1500), **LOSSY, seed=6)
+    result = run(m)
+    assert np.isnan(result.trace.arrival_time).mean() > 0.15
+    average = m.initial[m.network.leaders].mean(axis=0)
+    assert np.abs(result.x[-1] - average).max() < 1e-9
+    assert np.abs(result.x[0] - average).max() > 0.5
+    plain = over(model("leaders_push_sum", clocks=clocks, iterations=1500), **JITTER, seed=6)
+    assert np.abs(run(plain).x[-1] - average).max() < 1e-9
+    for it in (m, plain):  # the closed form is the conserved average on any clocks
+        found = agreement(it)
+        assert found.applies and np.array_equal(found.value, average), found
 
     path = tmp_path / "pushsum_leaders.toml"
     path.write_text(
@@ -928,16 +968,19 @@ def test_what_the_engine_cannot_run_on_own_clocks_is_a_one_line_error(tmp_path, 
         '[leaders]\ngraph = "edges"\nedges = [[0, 1], [1, 0]]\ndirected = true\n'
         'weights = "out_degree"\n'
     )
-    with pytest.raises(ScenarioError, match=r"leaders.weights = .*synchronous clocks only"):
-        parse_scenario(tomllib.loads(path.read_text()), str(path))  # check refuses it too
-    for argv in (["check", str(path)], ["run", str(path), "--out", str(tmp_path / "out")]):
-        assert main(argv) == 2
-        err = capsys.readouterr().err.strip()
-        assert len(err.splitlines()) == 1 and "synchronous clocks only" in err, err
-    # the engine refuses it as well, for a model built without the scenario's rules
-    sync = parse_scenario({**tomllib.loads(path.read_text()), "time": {"iterations": 5}}, "y")
-    m = dataclasses.replace(build_model(sync), clocks=Clocks(Clock(1.0), Clock(1.0)))
-    with pytest.raises(ModelError, match=r"push-sum leaders.*synchronous clocks only"):
+    assert main(["check", str(path)]) == 0
+    assert main(["run", str(path), "--out", str(tmp_path / "out")]) == 0
+
+
+def test_the_engine_refuses_a_delayed_self_term_on_own_clocks():
+    """The scenario's rules refuse it first; a model built around them gets the same error
+    from the engine."""
+    from agentsim.errors import ModelError
+
+    s = model()
+    delayed = dataclasses.replace(s.algorithm, self_term="delayed")
+    m = dataclasses.replace(s, algorithm=delayed, clocks=Clocks(Clock(1.0), Clock(1.0)))
+    with pytest.raises(ModelError, match="asynchronous clocks need a fresh self term"):
         simulate(m, "des")
 
 

@@ -220,10 +220,10 @@ def agreement(model: Model) -> Agreement:
     """The exact agreement value of ``model``'s run, or why it has none (module docstring)."""
     if model.algorithm.receive != "freshest":
         return _conserved(model)
+    if getattr(model.algorithm, "push_sum_leaders", False):  # conserved on any clocks
+        return _conserved(model, leaders=True)
     if model.clocks is not None:
         return _asynchronous(model)
-    if getattr(model.algorithm, "push_sum_leaders", False):
-        return _conserved(model, leaders=True)
     update = model.algorithm.update(
         model,
         Delays(

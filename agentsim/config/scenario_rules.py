@@ -360,14 +360,6 @@ def clock_keys(ctx: Context, table: Table, key: str, raw: Mapping, out: dict) ->
                 "a Poisson clock has no jitter (its intervals are already random): "
                 "remove one of poisson and jitter",
             )
-    if push_sum_leaders(out):
-        ctx.fail(
-            "leaders.weights",
-            "out_degree",
-            "push-sum leaders (a directed leader graph with out_degree weights) run with "
-            'synchronous clocks only: use "in_degree" leader weights, or time.clock = '
-            '"synchronous"',
-        )
     algorithm = raw.get("algorithm", {})
     if name == "two_time_scale":
         if isinstance(algorithm, Mapping) and algorithm.get("self_term", "fresh") != "fresh":

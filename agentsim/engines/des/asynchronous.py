@@ -180,13 +180,6 @@ class Batch:
 def check(model: Model) -> None:
     """Refuse, in one line, what the asynchronous engine cannot run."""
     update = model.algorithm.update(model, usable_delays(model))
-    if update.mixed(model.algorithm.receive):
-        raise ModelError(
-            "Model",
-            "clocks",
-            model.algorithm.name,
-            "push-sum leaders in the two-time-scale method run with synchronous clocks only",
-        )
     if any(s.delay for s in update.selves):
         raise ModelError(
             "Model", "clocks", model.algorithm.name, "asynchronous clocks need a fresh self term"

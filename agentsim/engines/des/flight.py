@@ -19,6 +19,8 @@ sent), the others are stale; ``"consume"`` adds them all.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 __all__ = ["Flight", "ranges"]
@@ -213,23 +215,26 @@ class Flight:
         self,
         slots: np.ndarray,
         by: np.ndarray,
-        policy: str,
+        policies: Sequence[str],
         held: np.ndarray,
         held_sent: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Deliver into ``held`` (and ``held_sent``) what arrived on ``slots`` by ``by``.
 
-        ``slots`` distinct.  Returns ``(delivered slots, their arrival times, stale
-        slots, their arrival times)``, one entry per message, for the channels' counts.
+        ``slots`` distinct; ``policies``: each lane's receive policy
+        (:func:`~agentsim.engines.inbox.receive`).  Returns ``(delivered slots, their
+        arrival times, stale slots, their arrival times)``, one entry per message, for the
+        channels' counts.
         """
         parts = []
         lanes = self.lane[slots]
         present = np.flatnonzero(np.bincount(lanes, minlength=len(self.lanes))).tolist()
         if len(present) == 1:
-            return self._take(present[0], slots, by, policy, held, held_sent)
+            c = present[0]
+            return self._take(c, slots, by, policies[c], held, held_sent)
         for c in present:
             on = lanes == c
-            parts.append(self._take(c, slots[on], by[on], policy, held, held_sent))
+            parts.append(self._take(c, slots[on], by[on], policies[c], held, held_sent))
         if len(parts) == 1:
             return parts[0]
         out = tuple(np.concatenate([p[n] for p in parts]) for n in range(4))

@@ -62,7 +62,6 @@ class Wires:
     """
 
     def __init__(self, model: Model, update: LinearUpdate, inboxes: Inboxes, trace: bool):
-        self.policy = model.algorithm.receive
         self.dt = model.dt
         self.eps = 1e-9 * model.dt
         self.iterations = model.iterations
@@ -73,8 +72,6 @@ class Wires:
         self.receiver = np.repeat(np.arange(n), np.diff(self.offsets))
         self.held = inboxes.state
         self.held_sent = np.full(slots, -np.inf)
-        self.total = np.zeros_like(self.held) if self.policy == "totals" else None
-        self.used = np.zeros_like(self.held) if self.policy == "totals" else None
         self.names = list(update.channels())
         self.channel = np.zeros(slots, dtype=np.int64)
         media: dict[str, Medium] = {}
@@ -83,6 +80,23 @@ class Wires:
             self.channel[inboxes.slots(links.row, links.col)] = self.names.index(term.channel)
             media.setdefault(term.channel, term.medium or Medium.constant(term.latency))
         self.media = [media[name] for name in self.names]
+        policies = update.policies(model.algorithm.receive)
+        #: Each channel's receive policy; two kinds in one run only with push-sum leaders.
+        self.policies = [policies[name] for name in self.names]
+        weighted = {p for p in self.policies if p != "freshest"}
+        #: The policy of the links whose senders apply the shares (None: every link freshest).
+        self.policy = next(iter(weighted), None)
+        #: Whether freshest messages carry the sender's estimate (push-sum leaders).
+        self.ratio = update.ratio
+        self.shown = update.shown
+        #: With both kinds, which slots carry mass (None otherwise).
+        self.mass = None
+        if self.policy is not None and len(set(self.policies)) > 1:
+            self.mass = np.array([self.policies[c] != "freshest" for c in range(len(self.names))])[
+                self.channel
+            ]
+        self.total = np.zeros_like(self.held) if self.policy == "totals" else None
+        self.used = np.zeros_like(self.held) if self.policy == "totals" else None
         self.rng = np.random.default_rng(model.channel_seed)
         self.coef, self.own, self.entry = _coefficients(update, inboxes, model.iterations)
         #: A rule that is not linear: its ``combine`` over the batch's links.
@@ -146,20 +160,31 @@ class Wires:
         if self.general is not None:
             return self.general.update(k, state, self.held, ins)[agents]
         q = self.entry[k]
-        if self.policy == "freshest":
+        if self.policy is None:
             terms = self.coef[q][ins][:, None] * self.held[ins]
-        elif self.used is None:
-            terms = self.held[ins].copy()
-            self.held[ins] = 0.0
-            self.consumed += terms.sum(axis=0)
+        elif self.mass is None:
+            terms = self._take_mass(ins)
         else:
-            terms = self.held[ins] - self.used[ins]
-            self.used[ins] = self.held[ins]
-            self.consumed += terms.sum(axis=0)
+            terms = self.coef[q][ins][:, None] * self.held[ins]
+            on = self.mass[ins]
+            if on.any():
+                terms[on] = self._take_mass(ins[on])
         new = self.own[q][agents][:, None] * x
         for c in range(x.shape[1]):
             new[:, c] += np.bincount(owner, weights=terms[:, c], minlength=agents.size)
         return new
+
+    def _take_mass(self, ins: np.ndarray) -> np.ndarray:
+        """What the mass-carrying slots ``ins`` yield now, taken once: under ``"consume"``
+        what they hold (emptied), under ``"totals"`` their total less the one last used."""
+        if self.used is None:
+            terms = self.held[ins].copy()
+            self.held[ins] = 0.0
+        else:
+            terms = self.held[ins] - self.used[ins]
+            self.used[ins] = self.held[ins]
+        self.consumed += terms.sum(axis=0)
+        return terms
 
     def _send(self, agents: np.ndarray, times: np.ndarray, k: int, x: np.ndarray) -> None:
         """Every out-link of ``agents`` carries its sender's state (or share), by channel."""
@@ -168,21 +193,31 @@ class Wires:
         if not slots.size:
             return
         values = x[owner]
-        if self.policy != "freshest":
-            values = self.coef[self.entry[k]][slots][:, None] * values
-            if self.total is not None:
-                self.total[slots] += values
-                values = self.total[slots]
         senders, sent = agents[owner], times[owner]
         channel = self.channel[slots]
         for c in np.flatnonzero(np.bincount(channel, minlength=len(self.media))).tolist():
             on = np.flatnonzero(channel == c) if len(self.media) > 1 else slice(None)
             mine = slots[on]
-            arrival, lost, carried = self.transmit(c, mine, senders[on], sent[on], k, values[on])
+            carries = self._carried(c, mine, values[on], k)
+            arrival, lost, carried = self.transmit(c, mine, senders[on], sent[on], k, carries)
             kept = ~lost
-            if self.policy == "consume":
+            if self.policies[c] == "consume":
                 self.sent_mass += carried[kept].sum(axis=0)
             self.flight.post(c, mine[kept], arrival[kept], sent[on][kept], carried[kept])
+
+    def _carried(self, c: int, slots: np.ndarray, states: np.ndarray, k: int) -> np.ndarray:
+        """What channel ``c``'s messages on ``slots`` carry for their senders' ``states``:
+        the state (its estimate with push-sum leaders), the share ``a_ij x_j`` (``"consume"``)
+        or the link's running total of its shares (``"totals"``)."""
+        policy = self.policies[c]
+        if policy == "freshest":
+            return self.shown(states) if self.ratio else states
+        values = self.coef[self.entry[k]][slots][:, None] * states
+        if policy == "totals":
+            assert self.total is not None
+            self.total[slots] += values
+            values = self.total[slots]
+        return values
 
     def transmit(
         self,
@@ -256,7 +291,7 @@ class Wires:
     def _deliver(self, slots: np.ndarray, by: np.ndarray) -> None:
         """Take into the inboxes what arrived on ``slots`` by ``by`` (per slot), and count it."""
         taken, taken_at, stale, stale_at = self.flight.take(
-            slots, by, self.policy, self.held, self.held_sent
+            slots, by, self.policies, self.held, self.held_sent
         )
         self.count(taken, taken_at)
         if stale.size:
