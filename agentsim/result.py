@@ -50,7 +50,9 @@ class Trace:
     arrival_time : numpy.ndarray of float64, shape (messages,), or None
         When it arrived (or would have, after the end), seconds; NaN when lost.
         In a synchronous run ``sent_time`` plus the message's latency in
-        seconds, before it is rounded to ``usable``'s iterations.
+        seconds, before it is rounded to ``usable``'s iterations; on a FIFO
+        link no sooner than the link's previous message not lost (held behind
+        it, as ``usable`` is), as in an asynchronous run.
 
     An asynchronous run has no iterations: its ``sent`` and ``usable`` are
     None and its times are given.  A synchronous run's ``sent`` and ``usable``

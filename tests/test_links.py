@@ -230,6 +230,20 @@ def test_fifo_links_never_deliver_out_of_order(engine, loss):
         u = t.usable[rows]
         bunched += int((np.diff(u[u != LOST]) == 0).sum())
     assert bunched > 0
+    # in seconds: a message's arrival is held until its link's previous one not lost has
+    # arrived (as on agents' own clocks), and its usable iteration is the first at or after it
+    free = results["any"].trace
+    held = 0
+    for (j, i), rows in links_of(t).items():
+        ok = rows[~np.isnan(t.arrival_time[rows])]
+        drawn = free.arrival_time[links_of(free)[j, i]]
+        assert np.array_equal(np.isnan(drawn), np.isnan(t.arrival_time[rows]))
+        want = np.maximum.accumulate(drawn[~np.isnan(drawn)])
+        assert np.array_equal(t.arrival_time[ok], want), (j, i)
+        held += int((want > drawn[~np.isnan(drawn)]).sum())
+        first = np.ceil(t.arrival_time[ok] / m.dt - 1e-9).astype(np.int64)
+        np.testing.assert_array_equal(np.minimum(first, t.sent[ok] + m.iterations), t.usable[ok])
+    assert held > 20
 
 
 @pytest.mark.parametrize("engine", ENGINES)
@@ -553,7 +567,7 @@ def drawn(model, trace) -> tuple[np.ndarray, np.ndarray]:
 def test_trace_times_are_the_sent_time_and_the_latency_the_stream_drew(engine):
     """dt = 0.5 s.  Every row's arrival is its sent time plus the latency drawn for that
     message, not rounded to iterations, NaN exactly when it is lost; one in flight at the end
-    keeps its own; a fifo link's message held behind an earlier one keeps its drawn latency."""
+    keeps its own; a fifo link's message held behind an earlier one arrives with it."""
     dt = 0.5
     fifo = Medium(Latency(Uniform(0.0, 4.0)), order="fifo", quantize=Quantize(0.1, "dither"))
     clusters = (*JITTER_LOSS_QUANTIZE["clusters"][::2], fifo)
@@ -571,13 +585,22 @@ def test_trace_times_are_the_sent_time_and_the_latency_the_stream_drew(engine):
     lost = t.usable == LOST
     assert lost.any() and not lost.all()
     assert np.array_equal(np.isnan(t.arrival_time), lost)
-    assert np.array_equal(t.arrival_time[~lost], t.sent_time[~lost] + latency[~lost])
+    on_fifo = m.network.cluster[t.receiver] == 2
+    on_fifo &= m.network.cluster[t.sender] == 2
+    free = ~lost & ~on_fifo
+    assert np.array_equal(t.arrival_time[free], t.sent_time[free] + latency[free])
     seconds = t.arrival_time[~lost] - t.sent_time[~lost]
     assert (np.abs(seconds / dt - np.rint(seconds / dt)) > 1e-6).any()  # not whole iterations
-    # fifo: usable later than its latency says (held behind an earlier message), its arrival
-    # time still the drawn one; the hold shows only in usable
+    # fifo: a message usable later than its latency says (held behind an earlier one) arrives
+    # when that one does, in seconds: the link's running latest arrival
     held = ~lost & (t.usable > t.sent + delays_capped(latency, dt, m.iterations))
-    assert held.any()
+    assert held.any() and on_fifo[held].all()
+    for (j, i), rows in links_of(t).items():
+        ok = rows[~lost[rows]]
+        if on_fifo[ok].any():
+            want = np.maximum.accumulate(t.sent_time[ok] + latency[ok])
+            assert np.array_equal(t.arrival_time[ok], want), (j, i)
+    assert (t.arrival_time[held] > t.sent_time[held] + latency[held]).all()
     late = (t.usable >= m.iterations) & ~held
     assert late.any() and (t.arrival_time[late] > (m.iterations - 1) * dt).all()
 

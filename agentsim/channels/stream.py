@@ -224,6 +224,11 @@ class Stream:
         """
         return links * ((10 + 4 + dim) * 8 + 3)
 
+    @property
+    def fifo(self) -> tuple[bool, ...]:
+        """Per channel, whether its links deliver in the order sent (``order = "fifo"``)."""
+        return tuple(m.order == "fifo" for m in self.media)
+
     def outages(self, agent: int) -> list[tuple[int, int]]:
         """The iteration intervals ``[first, stop)`` in which ``agent`` is down."""
         return [(first, stop) for a, first, stop in self._agent_faults if a == agent]

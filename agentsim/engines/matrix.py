@@ -213,7 +213,9 @@ def run_links(model: Model, sink: Sink | None = None, trace: bool = False) -> Re
     history = history_ring(model, ring)
     columns = model.columns
     chunks = (
-        Chunks(stream.channel, stream.sender, stream.receiver, columns, model.dt) if trace else None
+        Chunks(stream.channel, stream.sender, stream.receiver, columns, model.dt, stream.fifo)
+        if trace
+        else None
     )
     horizon = model.iterations
     arrivals = [

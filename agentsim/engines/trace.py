@@ -15,12 +15,15 @@ unchanged.  Each gives iterations (``sent``, ``usable``) and the times in
 seconds: ``sent_time = sent * dt`` and ``arrival_time = sent_time +
 latency``, the message's latency before it is rounded to iterations (so a
 message in flight at the end has the arrival time it would have), NaN for a
-lost one.  Both engines compute them with the same operations on the same
-numbers, so their times are equal to the bit.
+lost one; on a FIFO link held until the link's previous message not lost has
+arrived (:meth:`Chunks._hold`), as the asynchronous engine holds it.  Both
+engines compute them with the same operations on the same numbers, so their
+times are equal to the bit.
 """
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 
 import numpy as np
@@ -240,6 +243,10 @@ class Chunks:
         Numbers each message carries.
     dt : float
         Seconds per iteration.
+    fifo : sequence of bool, optional
+        Per channel, whether its links deliver in order (``order = "fifo"``): a
+        message's arrival time is then held until the link's previous message
+        not lost has arrived, as the asynchronous engine's links hold it.
     """
 
     @staticmethod
@@ -262,10 +269,17 @@ class Chunks:
         return messages * max(2 * dim + 12, 3 * dim + 8) * 8
 
     def __init__(
-        self, channel: np.ndarray, sender: np.ndarray, receiver: np.ndarray, dim: int, dt: float
+        self,
+        channel: np.ndarray,
+        sender: np.ndarray,
+        receiver: np.ndarray,
+        dim: int,
+        dt: float,
+        fifo: Sequence[bool] = (),
     ):
         self.channel, self.sender, self.receiver, self.dim = channel, sender, receiver, dim
         self.dt = dt
+        self.fifo = np.array(fifo, dtype=bool)
         self._parts: list[tuple[np.ndarray, int, np.ndarray, np.ndarray, np.ndarray]] = []
 
     def add(
@@ -315,13 +329,15 @@ class Chunks:
         slots = slots[order]
         sender = self.sender[slots].astype(np.int64, copy=False)
         receiver = self.receiver[slots].astype(np.int64, copy=False)
-        del slots
         sent, usable = sent[order], usable[order]
         sent_time = sent * self.dt
         arrival = latency[order]
         del latency, order
         np.add(sent_time, arrival, out=arrival)
         arrival[usable == LOST] = np.nan
+        if self.fifo.any():
+            self._hold(slots, sent, arrival)
+        del slots
         return Trace(
             sender=sender,
             receiver=receiver,
@@ -331,3 +347,21 @@ class Chunks:
             sent_time=sent_time,
             arrival_time=arrival,
         )
+
+    def _hold(self, slots: np.ndarray, sent: np.ndarray, arrival: np.ndarray) -> None:
+        """On FIFO links, each arrival time (seconds) no sooner than the link's previous
+        one not lost, in place; rows in send order (one message a link an iteration).
+
+        The channel stream holds a message's usable iteration the same way, so a
+        held arrival stays on the usable iteration's side of the grid.
+        """
+        fifo = self.fifo[self.channel[slots]] & ~np.isnan(arrival)
+        last = np.full(self.channel.size, -np.inf)
+        bounds = np.searchsorted(sent, np.arange(int(sent[-1]) + 2)) if sent.size else [0]
+        for a, b in itertools.pairwise(bounds):
+            rows = a + np.flatnonzero(fifo[a:b])
+            if rows.size:
+                links = slots[rows]
+                held = np.maximum(arrival[rows], last[links])
+                arrival[rows] = held
+                last[links] = held

@@ -106,7 +106,7 @@ def run(model: Model, sink: Sink | None = None, trace: bool = False) -> Result:
     if stream is not None:
         columns = model.columns
         chunks = (
-            Chunks(stream.channel, stream.sender, stream.receiver, columns, model.dt)
+            Chunks(stream.channel, stream.sender, stream.receiver, columns, model.dt, stream.fifo)
             if trace
             else None
         )
