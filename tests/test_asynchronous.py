@@ -666,7 +666,9 @@ def test_latencies_lie_in_their_distribution_and_are_never_rounded(name):
     assert abs(d.mean() - draws.mean()) <= 5 * draws.std() / math.sqrt(d.size)
     report = next(r for r in result.channels if r.name == "leaders")
     assert report.latency_mean == pytest.approx(d.mean(), rel=1e-12)
-    assert report.latency_min == pytest.approx(d.min()) and report.latency_max == d.max()
+    # the report's are the drawn latencies; arrival - sent rounds them in the last bit
+    assert report.latency_min == pytest.approx(d.min(), abs=1e-12)
+    assert report.latency_max == pytest.approx(d.max(), abs=1e-12)
     inside = t.arrival_time[~rows] - t.sent_time[~rows]
     np.testing.assert_allclose(inside, 1.0, rtol=0, atol=1e-12)  # the constant 1 s clusters
 

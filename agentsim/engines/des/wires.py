@@ -249,7 +249,7 @@ class Wires:
         self.counts["sent"][k, c] += m
         self.counts["lost"][k, c] += n_lost
         if n_lost < m:
-            seconds = (arrival - times)[~lost]
+            seconds = latency[~lost]  # as drawn: a FIFO hold shows in the arrival only
             self.latency_sum[k, c] += float(seconds.sum())
             self.latency_min[c] = min(self.latency_min[c], float(seconds.min()))
             self.latency_max[c] = max(self.latency_max[c], float(seconds.max()))
