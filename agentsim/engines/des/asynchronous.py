@@ -132,29 +132,24 @@ class Batch:
     def plan(ticks: list[np.ndarray], dt: float, last: int) -> tuple[list[np.ndarray], list]:
         """Every tick's batch, by the rule above, and each batch's first time (seconds).
 
-        ``ticks``: each agent's tick times.  Returns, per agent, the batch of each of its
-        ticks, and per batch its first tick's time.  Ticks are taken in time order, ties
-        by agent id; a batch closes at the first tick of an agent already in it or of
-        another iteration.
+        ``ticks``: each agent's tick times, ascending.  Returns, per agent, the batch of
+        each of its ticks, and per batch its first tick's time.  Ticks are taken in time
+        order, ties by agent id; a batch closes at the first tick of an agent already in
+        it or of another iteration.
         """
-        agent = np.concatenate([np.full(t.size, i) for i, t in enumerate(ticks)]).astype(int)
+        sizes = [t.size for t in ticks]
         when = np.concatenate(ticks) if ticks else np.zeros(0)
-        order = np.lexsort((agent, when))
-        step = np.minimum(np.floor(when / dt + 1e-9).astype(np.int64), last)
-        member = np.full(len(ticks), -1, dtype=np.int64)
+        # stable: ties keep the concatenation's order, by agent id
+        order = np.argsort(when, kind="stable")
+        step = np.minimum(np.floor(when / dt + 1e-9).astype(np.int64), last)[order]
+        first = _batch_starts(order, np.repeat(np.arange(len(ticks)), sizes), step)
+        opens = np.zeros(when.size, dtype=np.int64)
+        opens[first] = 1
         which = np.empty(when.size, dtype=np.int64)
-        starts: list[float] = []
-        b, k_now = -1, -1
-        steps, agents = step[order].tolist(), agent[order].tolist()
-        for n, a, k in zip(order.tolist(), agents, steps, strict=True):
-            if member[a] == b or k != k_now or b < 0:
-                b += 1
-                k_now = k
-                starts.append(float(when[n]))
-            member[a] = b
-            which[n] = b
-        ptr = np.concatenate([[0], np.cumsum([t.size for t in ticks])]).astype(int)
-        return [which[ptr[i] : ptr[i + 1]] for i in range(len(ticks))], starts
+        which[order] = np.cumsum(opens) - 1
+        ptr = np.cumsum([0, *sizes])
+        per_agent = [which[ptr[i] : ptr[i + 1]] for i in range(len(ticks))]
+        return per_agent, when[order][first].tolist()
 
     def add(self, agent: int, t: float, b: int, k: int) -> None:
         """``agent`` ticks at ``t`` seconds, in batch ``b`` of iteration ``k``."""
@@ -175,6 +170,32 @@ class Batch:
         if self.sink.wants_ticks:
             for i, t in zip(agents.tolist(), times.tolist(), strict=True):
                 self.sink.tick(i, t, self.estimate(self.state[i : i + 1])[0])
+
+
+def _batch_starts(order: np.ndarray, agent: np.ndarray, step: np.ndarray) -> np.ndarray:
+    """Where each batch starts, as positions in the time order ``order`` of the ticks.
+
+    ``agent``: each tick's agent, the ticks grouped by agent, each agent's in time order;
+    ``step``: each tick's iteration, in time order.  A batch from position ``s`` closes
+    at the first later tick of an agent already in it, the earliest next tick of the
+    agent of any tick from ``s`` on (a suffix minimum), or at the first tick of the next
+    iteration, whichever comes first: only the walk from batch to batch is a loop.
+    """
+    n = order.size
+    if not n:
+        return np.zeros(0, dtype=np.int64)
+    at = np.empty(n, dtype=np.int64)  # each tick's position in time order
+    at[order] = np.arange(n)
+    again = np.full(n, n, dtype=np.int64)  # the position of the agent's next tick (n: none)
+    same = agent[1:] == agent[:-1]
+    again[at[:-1][same]] = at[1:][same]
+    repeat = np.minimum.accumulate(again[::-1])[::-1]
+    ends = np.append(np.flatnonzero(np.diff(step)) + 1, n)  # each iteration's end
+    closes = np.minimum(repeat, np.repeat(ends, np.diff(ends, prepend=0)))
+    starts = [0]
+    while (s := closes.item(starts[-1])) < n:
+        starts.append(s)
+    return np.array(starts, dtype=np.int64)
 
 
 def check(model: Model) -> None:
