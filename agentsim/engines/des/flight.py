@@ -73,75 +73,87 @@ class _Queue:
     """A lane whose messages arrive in the order they are sent (constant or per-link latency,
     or FIFO): a ring per link, ``count`` messages from ``head``, the oldest first.
 
-    Posting is one write per link; a take counts the arrived prefix of each ring and
-    holds its last message (the latest sent), every one of them delivered.
+    Link ``r``'s ring is the ``depth`` entries from ``r * depth`` of flat arrays, ``depth``
+    a power of two: a batch reads and writes each of its links' entries through one flat
+    index (a pair of indices into a ``(depth, links)`` array costs several times as
+    much), and a ring wraps with a mask.  Posting is one write per link; a take counts
+    the arrived prefix of each ring and holds its last message (the latest sent), every
+    one of them delivered.
     """
 
     def __init__(self, links: int, columns: int):
         self.depth = 2
-        self.arrival = np.full((self.depth, links), np.inf)
-        self.sent = np.full((self.depth, links), -np.inf)
-        self.value = np.zeros((self.depth, links, columns))
+        self.arrival = np.full(links * self.depth, np.inf)
+        self.sent = np.full(links * self.depth, -np.inf)
+        self.value = np.zeros((links * self.depth, columns))
         self.head = np.zeros(links, dtype=np.int64)
         self.count = np.zeros(links, dtype=np.int64)
 
     def post(self, rows: np.ndarray, arrival: np.ndarray, sent: np.ndarray, values) -> None:
-        while (self.count[rows] >= self.depth).any():
+        count = self.count.take(rows)
+        while count.max() >= self.depth:
             self._grow()
-        at = (self.head[rows] + self.count[rows]) % self.depth
-        self.arrival[at, rows] = arrival
-        self.sent[at, rows] = sent
-        self.value[at, rows] = values
-        self.count[rows] += 1
+        at = rows * self.depth + ((self.head.take(rows) + count) & (self.depth - 1))
+        self.arrival[at] = arrival
+        self.sent[at] = sent
+        self.value[at] = values
+        self.count[rows] = count + 1
 
     def _grow(self) -> None:
-        """Twice the depth, every ring unrolled to start at row 0."""
-        depth, links = self.arrival.shape
-        order = (self.head[None, :] + np.arange(depth)[:, None]) % depth  # (depth, links)
-        cols = np.arange(links)[None, :]
-        grow = [(self.arrival, np.inf), (self.sent, -np.inf)]
-        self.arrival, self.sent = (
-            np.concatenate([a[order, cols], np.full((depth, links), fill)]) for a, fill in grow
-        )
-        self.value = np.concatenate([self.value[order, cols], np.zeros_like(self.value)])
+        """Twice the depth, every ring unrolled to start at its first entry."""
+        depth, links = self.depth, self.head.size
+        ring = (self.head[:, None] + np.arange(depth)) & (depth - 1)
+        order = np.arange(links)[:, None] * depth + ring  # (links, depth): oldest first
+
+        def widen(a: np.ndarray, fill: float) -> np.ndarray:
+            out = np.full((links, 2 * depth, *a.shape[1:]), fill)
+            out[:, :depth] = a[order]
+            return out.reshape(links * 2 * depth, *a.shape[1:])
+
+        self.arrival, self.sent = widen(self.arrival, np.inf), widen(self.sent, -np.inf)
+        self.value = widen(self.value, 0.0)
         self.head[:] = 0
         self.depth = 2 * depth
 
     def take(self, rows: np.ndarray, by: np.ndarray, eps: float):
-        """``(links with something taken, the ring row of the message each now holds, and
-        per message taken: its arrival time, its link's position in ``rows``, its ring
-        row; then each link's next arrival)``; the rings advance.
+        """``(the entry of the message each of ``rows`` now holds, and per message taken:
+        its arrival time, its link's position in ``rows``, its entry; then each link's
+        next arrival)``, entries as flat indices; the rings advance.
 
         Every link of ``rows`` has its oldest message arrived (:meth:`Flight.due`), so
-        only the links holding more are looked at again, one ring row further each pass.
+        only the links holding more are looked at again, one ring entry further each pass.
         """
-        head, count, depth = self.head[rows], self.count[rows], self.depth
+        mask = self.depth - 1
+        head, count = self.head.take(rows), self.count.take(rows)
+        base = rows * self.depth
         limit = by + eps
         taken = np.ones(rows.size, dtype=np.int64)
         every = np.arange(rows.size)
-        whens, owners, places = [self.arrival[head, rows]], [every], [head]
-        active = every[count > 1]
+        places = [base + head]
+        whens, owners = [self.arrival.take(places[0])], [every]
+        active = np.flatnonzero(count > 1)
         j = 1
         while active.size:
-            at = (head[active] + j) % depth
-            a = self.arrival[at, rows[active]]
-            ok = a <= limit[active]
-            if not ok.any():
+            at = base.take(active) + ((head.take(active) + j) & mask)
+            a = self.arrival.take(at)
+            ok = np.flatnonzero(a <= limit.take(active))
+            if not ok.size:
                 break
-            now = active[ok]
+            now = active.take(ok)
             taken[now] += 1
-            whens.append(a[ok])
+            whens.append(a.take(ok))
             owners.append(now)
-            places.append(at[ok])
+            places.append(at.take(ok))
             j += 1
-            active = now[count[now] > j]
-        last = (head + taken - 1) % depth
-        self.head[rows] = (head + taken) % depth
-        self.count[rows] = count - taken
-        left = self.count[rows] > 0
-        nxt = np.where(left, self.arrival[self.head[rows], rows], np.inf)
+            active = now.take(np.flatnonzero(count.take(now) > j))
+        last = base + ((head + taken - 1) & mask)
+        head = (head + taken) & mask
+        count -= taken
+        self.head[rows] = head
+        self.count[rows] = count
+        nxt = np.where(count > 0, self.arrival.take(base + head), np.inf)
         when, owner, place = (np.concatenate(x) for x in (whens, owners, places))
-        return taken > 0, last, when, owner, place, nxt
+        return last, when, owner, place, nxt
 
     def pending(self) -> np.ndarray:
         return self.count.copy()
@@ -274,15 +286,14 @@ class Flight:
 
     def _take_queue(self, lane, slots, rows, by, policy, held, held_sent):
         """:meth:`_take` on a lane whose messages arrive in the order sent: all delivered."""
-        got, last, when, owner, place, nxt = lane.take(rows, by, self.eps)
+        last, when, owner, place, nxt = lane.take(rows, by, self.eps)
         if policy == "consume":
-            np.add.at(held, slots[owner], lane.value[place, rows[owner]])
+            np.add.at(held, slots[owner], lane.value.take(place, axis=0))
         else:
-            mine = slots[got]
-            held[mine] = lane.value[last[got], rows[got]]
-            held_sent[mine] = lane.sent[last[got], rows[got]]
+            held[slots] = lane.value.take(last, axis=0)
+            held_sent[slots] = lane.sent.take(last)
         self.next[slots] = nxt
-        at = slots[owner]
+        at = slots.take(owner)
         return at, when, at[:0], when[:0]
 
     def pending(self) -> np.ndarray:
