@@ -1,6 +1,6 @@
 """The event engine with agents on their own clocks (docs/model.md, "Asynchronous clocks").
 
-Every agent is a SimPy process that ticks at its own times, in seconds
+Every agent ticks at its own times, in seconds
 (:func:`agentsim.clocks.tick_times`).  At a tick ``t`` agent ``i``
 
 1. **sends** its current state on each of its out-links: the message arrives
@@ -23,10 +23,14 @@ The ticks are planned from the clocks before the run (:meth:`Batch.plan`):
 in time order, ticks of distinct agents within one ``dt`` form a batch,
 evaluated at once (sends, then reads at each tick's own time, then every
 agent's row), which gives the same states as one tick at a time
-(:class:`Batch` says why) at a fraction of the cost.  Each agent's process
-waits, tick after tick, on the event of its tick's batch, one event a batch
-shared by its agents (as the synchronous scheduler's agents share one event
-an iteration), so a tick costs one process resume, not an event of its own.
+(:class:`Batch` says why) at a fraction of the cost.  One SimPy process
+walks the plan: it waits on an event at each batch's first tick and
+evaluates the batch there, every agent of it at once.  An agent is a row
+of the plan, not a process of its own: its process would only wake at
+each of its ticks to join its batch, which all the batch's agents do in
+one step, and a process resume a tick cost more than the batch's whole
+evaluation (half of a run of 10,000 agents).  A tick in an outage of its
+agent is left out of its batch.
 Events at one time run in this order: the observation (``-1``), then the
 ticks (``0``); SimPy orders equal times by priority, and every event is
 scheduled at an absolute time (:class:`~agentsim.engines.des.clockwork.Clockwork`).
@@ -39,9 +43,9 @@ The matrix engine has no asynchronous mode (it refuses it in one line).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
-import simpy
 
 from agentsim.clocks import tick_times
 from agentsim.engines.base import Recorder, inboxes_for, usable_delays
@@ -53,7 +57,7 @@ from agentsim.model import Model
 from agentsim.result import Result
 from agentsim.sinks import Sink
 
-__all__ = ["Batch", "Setup", "check", "run"]
+__all__ = ["Batch", "Plan", "Setup", "check", "run"]
 
 
 @dataclass
@@ -100,13 +104,38 @@ class Setup:
         return self.recorder.result(counts, self.wires.trace() if trace else None, reports)
 
 
-class Batch:
-    """Ticks gathered to be evaluated together (:meth:`~agentsim.engines.des.wires.Wires.tick`).
+@dataclass(frozen=True)
+class Plan:
+    """Every batch of a run (:meth:`Batch.plan`), in the order they are evaluated.
 
-    A tick joins the batch unless its agent is in it already, or it falls in
-    another iteration's ``dt`` (another entry of the leader schedule, and a
-    sample in between): then the batch is evaluated first.  Evaluating a
-    batch is the same as evaluating its ticks one by one, in time order:
+    Attributes
+    ----------
+    start : list of float
+        Seconds: each batch's first tick, its event's time.
+    step : list of int
+        Each batch's iteration (every tick of a batch falls in it).
+    ptr : numpy.ndarray of int, shape (batches + 1,)
+        Batch ``b`` is the ticks ``ptr[b] : ptr[b + 1]`` of ``agent`` and ``time``.
+    agent, time : numpy.ndarray, shape (ticks,)
+        The agent and the time (seconds) of every tick that is evaluated (an agent that
+        is down at a tick does not tick), batch after batch, each batch in its order.
+    """
+
+    start: list[float]
+    step: list[int]
+    ptr: np.ndarray
+    agent: np.ndarray
+    time: np.ndarray
+
+
+class Batch:
+    """Ticks evaluated together (:meth:`~agentsim.engines.des.wires.Wires.tick`).
+
+    Ticks are taken in time order, ties by agent id: a tick joins the batch
+    unless its agent is in it already, or it falls in another iteration's
+    ``dt`` (another entry of the leader schedule, and a sample in between):
+    then a new batch starts.  Evaluating a batch is the same as evaluating its
+    ticks one by one, in time order:
 
     - every tick sends its agent's state before the agent's update, and an
       agent ticks once in a batch, so each send carries what it would;
@@ -117,78 +146,72 @@ class Batch:
     - an update reads only its own agent's state and inbox.
 
     (``tests/test_asynchronous.py`` holds it against a plain event loop.)
+
+    A batch lists its agents in the order of their previous ticks: first those
+    ticking for the first time, by id, then the others as their previous ticks
+    were listed, batch after batch.  The list orders the channel stream's
+    draws and the sums over a batch; it is the order in which the agents'
+    processes resumed when every agent was a SimPy process waiting on its
+    batch's event, and keeps those runs' results to the bit.
     """
 
-    def __init__(self, wires: Wires, state: np.ndarray, model: Model, sink: Sink):
-        self.wires, self.state, self.sink = wires, state, sink
-        self.dt, self.last = model.dt, model.iterations - 1
+    def __init__(self, wires: Wires, state: np.ndarray, model: Model, sink: Sink, plan: Plan):
+        self.wires, self.state, self.sink, self.plan = wires, state, sink, plan
         self.estimate = model.algorithm.estimate
-        self.agents: list[int] = []
-        self.times: list[float] = []
-        self.current = -1
-        self.step = 0
 
     @staticmethod
-    def plan(ticks: list[np.ndarray], dt: float, last: int) -> tuple[list[np.ndarray], list]:
-        """Every tick's batch, by the rule above, and each batch's first time (seconds).
+    def plan(
+        ticks: list[np.ndarray], dt: float, last: int, down: list[list[tuple[float, float]]]
+    ) -> Plan:
+        """Every tick's batch, by the rules above.
 
-        ``ticks``: each agent's tick times, ascending.  Returns, per agent, the batch of
-        each of its ticks, and per batch its first tick's time.  Ticks are taken in time
-        order, ties by agent id; a batch closes at the first tick of an agent already in
-        it or of another iteration.
+        ``ticks``: each agent's tick times, ascending (seconds); ``dt``: seconds per
+        iteration, ``last`` the last one; ``down``: each agent's outages ``[start, end)``
+        in seconds (:meth:`~agentsim.engines.des.wires.Wires.outages`), in which its
+        ticks are listed for the order but not evaluated.
         """
         sizes = [t.size for t in ticks]
         when = np.concatenate(ticks) if ticks else np.zeros(0)
+        agent = np.repeat(np.arange(len(ticks)), sizes)
         # stable: ties keep the concatenation's order, by agent id
         order = np.argsort(when, kind="stable")
         step = np.minimum(np.floor(when / dt + 1e-9).astype(np.int64), last)[order]
-        first = _batch_starts(order, np.repeat(np.arange(len(ticks)), sizes), step)
-        opens = np.zeros(when.size, dtype=np.int64)
-        opens[first] = 1
-        which = np.empty(when.size, dtype=np.int64)
-        which[order] = np.cumsum(opens) - 1
-        ptr = np.cumsum([0, *sizes])
-        per_agent = [which[ptr[i] : ptr[i + 1]] for i in range(len(ticks))]
-        return per_agent, when[order][first].tolist()
+        at = np.empty(when.size, dtype=np.int64)  # each tick's position in time order
+        at[order] = np.arange(when.size)
+        again = np.full(when.size, when.size, dtype=np.int64)  # the agent's next tick
+        same = np.flatnonzero(agent[1:] == agent[:-1])
+        again[at[same]] = at[same + 1]
+        first = _batch_starts(again, step)
+        listed = order[_listing(first, again, agent[order], len(ticks))]
+        live = listed[~_outages(when, agent, sizes, down)[listed]]
+        ptr = np.searchsorted(at[live], np.append(first, when.size))
+        return Plan(when[order[first]].tolist(), step[first].tolist(), ptr, agent[live], when[live])
 
-    def add(self, agent: int, t: float, b: int, k: int) -> None:
-        """``agent`` ticks at ``t`` seconds, in batch ``b`` of iteration ``k``."""
-        if b != self.current:
-            self.flush()
-            self.current, self.step = b, k
-        self.agents.append(agent)
-        self.times.append(t)
-
-    def flush(self) -> None:
-        """Evaluate the batch: every tick's send, then reads and updates."""
-        if not self.agents:
+    def evaluate(self, b: int) -> None:
+        """Evaluate batch ``b``: every tick's send, then reads and updates."""
+        lo, hi = self.plan.ptr[b], self.plan.ptr[b + 1]
+        if lo == hi:
             return
-        agents = np.array(self.agents, dtype=np.int64)
-        times = np.array(self.times)
-        self.state[agents] = self.wires.tick(agents, times, self.step, self.state)
-        self.agents, self.times = [], []
+        agents, times = self.plan.agent[lo:hi], self.plan.time[lo:hi]
+        self.state[agents] = self.wires.tick(agents, times, self.plan.step[b], self.state)
         if self.sink.wants_ticks:
             for i, t in zip(agents.tolist(), times.tolist(), strict=True):
                 self.sink.tick(i, t, self.estimate(self.state[i : i + 1])[0])
 
 
-def _batch_starts(order: np.ndarray, agent: np.ndarray, step: np.ndarray) -> np.ndarray:
-    """Where each batch starts, as positions in the time order ``order`` of the ticks.
+def _batch_starts(again: np.ndarray, step: np.ndarray) -> np.ndarray:
+    """Where each batch starts, as positions of the ticks in time order.
 
-    ``agent``: each tick's agent, the ticks grouped by agent, each agent's in time order;
-    ``step``: each tick's iteration, in time order.  A batch from position ``s`` closes
-    at the first later tick of an agent already in it, the earliest next tick of the
-    agent of any tick from ``s`` on (a suffix minimum), or at the first tick of the next
-    iteration, whichever comes first: only the walk from batch to batch is a loop.
+    ``again``: for each tick in time order, the position of its agent's next tick
+    (``n``, the number of ticks: none); ``step``: each tick's iteration.  A batch from
+    position ``s`` closes at the first later tick of an agent already in it, the earliest
+    next tick of the agent of any tick from ``s`` on (a suffix minimum), or at the first
+    tick of the next iteration, whichever comes first: only the walk from batch to batch
+    is a loop.
     """
-    n = order.size
+    n = again.size
     if not n:
         return np.zeros(0, dtype=np.int64)
-    at = np.empty(n, dtype=np.int64)  # each tick's position in time order
-    at[order] = np.arange(n)
-    again = np.full(n, n, dtype=np.int64)  # the position of the agent's next tick (n: none)
-    same = agent[1:] == agent[:-1]
-    again[at[:-1][same]] = at[1:][same]
     repeat = np.minimum.accumulate(again[::-1])[::-1]
     ends = np.append(np.flatnonzero(np.diff(step)) + 1, n)  # each iteration's end
     closes = np.minimum(repeat, np.repeat(ends, np.diff(ends, prepend=0)))
@@ -196,6 +219,41 @@ def _batch_starts(order: np.ndarray, agent: np.ndarray, step: np.ndarray) -> np.
     while (s := closes.item(starts[-1])) < n:
         starts.append(s)
     return np.array(starts, dtype=np.int64)
+
+
+def _listing(first: np.ndarray, again: np.ndarray, agent: np.ndarray, n: int) -> np.ndarray:
+    """The ticks' positions in time order, batch after batch, each batch in :class:`Batch`'s
+    order: agents ticking for the first time by id, the others by their previous tick's
+    place in the list (one sort a batch, since a batch's order needs the earlier ones').
+
+    ``first``: where each batch starts; ``again``: each tick's agent's next tick (its
+    position, or the number of ticks); ``agent``: each tick's agent; ``n``: agents.
+    """
+    size = again.size
+    key = agent - n  # the first tick of every agent: before every listed place
+    out = np.empty(size, dtype=np.int64)
+    bounds = np.append(first, size).tolist()
+    for lo, hi in pairwise(bounds):
+        mine = lo + np.argsort(key[lo:hi])
+        out[lo:hi] = mine
+        following = again[mine]
+        has = following < size
+        key[following[has]] = np.arange(lo, hi)[has]
+    return out
+
+
+def _outages(
+    when: np.ndarray, agent: np.ndarray, sizes: list[int], down: list[list[tuple[float, float]]]
+) -> np.ndarray:
+    """Which ticks (``when``, seconds, of ``agent``, grouped by agent) fall in an outage of
+    their agent, ``start <= t < end``."""
+    out = np.zeros(when.size, dtype=bool)
+    ptr = np.cumsum([0, *sizes]).tolist()
+    for i, intervals in enumerate(down):
+        t = when[ptr[i] : ptr[i + 1]]
+        for start, end in intervals:
+            out[ptr[i] : ptr[i + 1]] |= (start <= t) & (t < end)
+    return out
 
 
 def check(model: Model) -> None:
@@ -219,55 +277,24 @@ def run(model: Model, sink: Sink | None = None, trace: bool = False) -> Result:
     if model.clocks is None:
         raise ModelError("Model", "clocks", None, "must be Clocks for the asynchronous engine")
     check(model)
-    net = model.network
     setup = Setup.of(model, sink, trace)
-    env, recorder, wires, state, ticks = (
-        setup.env,
-        setup.recorder,
-        setup.wires,
-        setup.state,
-        setup.ticks,
-    )
+    env, recorder, wires, state = setup.env, setup.recorder, setup.wires, setup.state
     dt = model.dt
-    batch = Batch(wires, state, model, recorder.sink)
-    last = model.iterations - 1
-    plan, starts = Batch.plan(ticks, dt, last)
-    events: dict[int, simpy.Event] = {}
+    down = [wires.outages(i) for i in range(model.network.n_agents)]
+    plan = Batch.plan(setup.ticks, dt, model.iterations - 1, down)
+    batch = Batch(wires, state, model, recorder.sink, plan)
 
-    def batch_event(b: int):
-        """The event every tick of batch ``b`` waits on, at its first tick's time.
-
-        The batches' first times increase strictly (an agent never ticks twice at one
-        time), and a tick asks for its batch at its agent's previous tick, in an earlier
-        batch: so the events fire in batch order, and none is asked for once fired.
-        """
-        if b not in events:
-            event = env.at(starts[b], SEND)
-
-            def fired(_: object) -> None:
-                del events[b]
-
-            event.callbacks.append(fired)
-            events[b] = event
-        return events[b]
-
-    def agent(i: int, times: np.ndarray, batches: np.ndarray):
-        down = wires.outages(i)
-        steps = np.minimum(np.floor(times / dt + 1e-9).astype(np.int64), last).tolist()
-        for t, b, k in zip(times.tolist(), batches.tolist(), steps, strict=True):
-            yield batch_event(b)
-            if down and any(start <= t < end for start, end in down):
-                continue
-            batch.add(i, t, b, k)
+    def ticks():
+        for b, start in enumerate(plan.start):
+            yield env.at(start, SEND)
+            batch.evaluate(b)
 
     def observe():
         for m in range(1, model.iterations + 1):
             t = m * dt
             yield env.at(t, OBSERVE)
-            batch.flush()  # every tick before t
             recorder.record(m, state.copy(), wires.transit(t) if recorder.own else None)
 
-    for i in range(net.n_agents):
-        env.process(agent(i, ticks[i], plan[i]))
+    env.process(ticks())
     env.run(until=env.process(observe()))
     return setup.result(trace)
