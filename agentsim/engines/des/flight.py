@@ -31,11 +31,11 @@ def ranges(ptr: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     >>> ranges(np.array([0, 2, 2, 5]), np.array([2, 0]))
     (array([2, 3, 4, 0, 1]), array([0, 0, 0, 1, 1]))
     """
-    start, stop = ptr[rows], ptr[rows + 1]
-    counts = stop - start
+    start = ptr.take(rows)
+    counts = ptr.take(rows + 1) - start
+    first = np.cumsum(counts) - counts  # where each range goes in the output
     owner = np.repeat(np.arange(rows.size), counts)
-    first = np.cumsum(counts) - counts
-    return np.arange(int(counts.sum())) - first[owner] + start[owner], owner
+    return np.arange(int(counts.sum())) + np.repeat(start - first, counts), owner
 
 
 class _Lane:
@@ -214,12 +214,12 @@ class Flight:
         """Messages on lane ``c``'s ``slots`` (distinct), arriving at ``arrival``, sent at
         ``sent`` (seconds)."""
         if slots.size:
-            self.lanes[c].post(self.local[slots], arrival, sent, values)
-            self.next[slots] = np.minimum(self.next[slots], arrival)
+            self.lanes[c].post(self.local.take(slots), arrival, sent, values)
+            self.next[slots] = np.minimum(self.next.take(slots), arrival)
 
     def due(self, slots: np.ndarray, by: np.ndarray) -> np.ndarray:
         """Which of ``slots`` have a message arrived by ``by`` (per slot, seconds)."""
-        return self.next[slots] <= by + self.eps
+        return self.next.take(slots) <= by + self.eps
 
     def take(
         self,
@@ -235,13 +235,13 @@ class Flight:
         slots, their arrival times)``, one entry per message, for the channels' counts.
         """
         parts = []
-        lanes = self.lane[slots]
+        lanes = self.lane.take(slots)
         present = np.flatnonzero(np.bincount(lanes, minlength=len(self.lanes))).tolist()
         if len(present) == 1:
             return self._take(present[0], slots, by, policy, held, held_sent)
         for c in present:
-            on = lanes == c
-            parts.append(self._take(c, slots[on], by[on], policy, held, held_sent))
+            on = np.flatnonzero(lanes == c)
+            parts.append(self._take(c, slots.take(on), by.take(on), policy, held, held_sent))
         if len(parts) == 1:
             return parts[0]
         out = tuple(np.concatenate([p[n] for p in parts]) for n in range(4))
@@ -249,7 +249,7 @@ class Flight:
 
     def _take(self, c, slots, by, policy, held, held_sent):
         lane = self.lanes[c]
-        rows = self.local[slots]
+        rows = self.local.take(slots)
         if isinstance(lane, _Queue):
             return self._take_queue(lane, slots, rows, by, policy, held, held_sent)
         arrival = lane.arrival[:, rows]  # (depth, m)
