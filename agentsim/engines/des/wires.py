@@ -140,8 +140,8 @@ class Wires:
         self._send(agents, times, k, x)
         ins, owner = ranges(self.offsets, agents)  # every in-link, grouped by agent
         by = times[owner]
-        due = self.flight.due(ins, by)
-        if due.any():
+        due = np.flatnonzero(self.flight.due(ins, by))
+        if due.size:
             self._deliver(ins[due], by[due])
         if self.general is not None:
             return self.general.update(k, state, self.held, ins)[agents]
@@ -179,7 +179,7 @@ class Wires:
             on = np.flatnonzero(channel == c) if len(self.media) > 1 else slice(None)
             mine = slots[on]
             arrival, lost, carried = self.transmit(c, mine, senders[on], sent[on], k, values[on])
-            kept = ~lost
+            kept = np.flatnonzero(~lost)
             if self.policy == "consume":
                 self.sent_mass += carried[kept].sum(axis=0)
             self.flight.post(c, mine[kept], arrival[kept], sent[on][kept], carried[kept])
@@ -226,10 +226,13 @@ class Wires:
     def count(self, slots: np.ndarray, arrival: np.ndarray, delivered: bool = True) -> None:
         """Messages on ``slots`` arriving at ``arrival`` s, taken by their receivers
         (``delivered``) or found stale."""
+        if not slots.size:
+            return
         bins = np.minimum(np.floor(arrival / self.dt + 1e-9).astype(np.int64), self.iterations - 1)
-        np.add.at(
-            self.counts["delivered" if delivered else "stale"], (bins, self.channel[slots]), 1
-        )
+        at = bins * len(self.names) + self.channel[slots]  # flat into the (k, c) counts
+        low = int(at.min())
+        hits = np.bincount(at - low)  # over the entries hit only, not every iteration
+        self.counts["delivered" if delivered else "stale"].flat[low : low + hits.size] += hits
 
     def _lost(
         self, medium: Medium, slots: np.ndarray, senders: np.ndarray, times: np.ndarray
