@@ -9,6 +9,7 @@ import heapq
 import math
 import tomllib
 from collections import defaultdict
+from itertools import pairwise
 
 import numpy as np
 import pytest
@@ -32,6 +33,7 @@ from agentsim.channels.spec import (
 )
 from agentsim.clocks import Clock, Clocks, tick_times
 from agentsim.engines.base import usable_delays
+from agentsim.engines.des.asynchronous import Batch
 from agentsim.errors import ScenarioError
 from agentsim.result import LOST
 
@@ -441,6 +443,18 @@ def limit_models(draw):
 @given(pair=limit_models())
 def test_the_synchronous_limit_on_random_small_scenarios(pair):
     assert_same_trajectory(*pair)
+
+
+def test_a_batch_lists_its_agents_in_the_order_of_their_previous_ticks():
+    """First ticks by agent id, then by where the agent's previous tick was listed: neither
+    time order nor id order (the order of the channel stream's draws and of the sums)."""
+    ticks = [np.array(t) for t in ([0.5, 1.2], [0.1, 1.1], [0.3, 0.6, 1.05], [0.7, 1.15])]
+    plan = Batch.plan(ticks, 1.0, 5, [[], [(1.0, 2.0)], [], []])
+    assert plan.start == [0.1, 0.6, 1.05]  # agent 2 again at 0.6, then iteration 1
+    assert plan.step == [0, 0, 1]
+    batches = [plan.agent[lo:hi].tolist() for lo, hi in pairwise(plan.ptr)]
+    assert batches == [[0, 1, 2], [3, 2], [0, 3, 2]]  # agent 1 down at 1.1: listed, not run
+    np.testing.assert_array_equal(plan.time, [0.5, 0.1, 0.3, 0.7, 0.6, 1.2, 1.15, 1.05])
 
 
 # --- an independent implementation, and every run recomputed from its trace ---------------

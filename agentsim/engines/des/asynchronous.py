@@ -176,16 +176,17 @@ class Batch:
         # stable: ties keep the concatenation's order, by agent id
         order = np.argsort(when, kind="stable")
         step = np.minimum(np.floor(when / dt + 1e-9).astype(np.int64), last)[order]
-        at = np.empty(when.size, dtype=np.int64)  # each tick's position in time order
-        at[order] = np.arange(when.size)
-        again = np.full(when.size, when.size, dtype=np.int64)  # the agent's next tick
-        same = np.flatnonzero(agent[1:] == agent[:-1])
-        again[at[same]] = at[same + 1]
+        again = _next_ticks(order, agent)
         first = _batch_starts(again, step)
         listed = order[_listing(first, again, agent[order], len(ticks))]
-        live = listed[~_outages(when, agent, sizes, down)[listed]]
-        ptr = np.searchsorted(at[live], np.append(first, when.size))
-        return Plan(when[order[first]].tolist(), step[first].tolist(), ptr, agent[live], when[live])
+        live = ~_outages(when, agent, sizes, down)[listed]
+        # a batch keeps its place in the list: ticks first[b] .. first[b + 1] - 1
+        batch = np.repeat(np.arange(first.size), np.diff(first, append=when.size))
+        ptr = np.cumsum([0, *np.bincount(batch[live], minlength=first.size).tolist()])
+        listed = listed[live]
+        return Plan(
+            when[order[first]].tolist(), step[first].tolist(), ptr, agent[listed], when[listed]
+        )
 
     def evaluate(self, b: int) -> None:
         """Evaluate batch ``b``: every tick's send, then reads and updates."""
@@ -197,6 +198,21 @@ class Batch:
         if self.sink.wants_ticks:
             for i, t in zip(agents.tolist(), times.tolist(), strict=True):
                 self.sink.tick(i, t, self.estimate(self.state[i : i + 1])[0])
+
+
+def _next_ticks(order: np.ndarray, agent: np.ndarray) -> np.ndarray:
+    """For each tick in time order, the position in time order of its agent's next tick
+    (the number of ticks: none).
+
+    ``order``: the time order of the ticks, grouped by agent, each agent's ascending;
+    ``agent``: each tick's agent, in that grouping.
+    """
+    at = np.empty(order.size, dtype=np.int64)  # each tick's position in time order
+    at[order] = np.arange(order.size)
+    again = np.full(order.size, order.size, dtype=np.int64)
+    same = np.flatnonzero(agent[1:] == agent[:-1])
+    again[at[same]] = at[same + 1]
+    return again
 
 
 def _batch_starts(again: np.ndarray, step: np.ndarray) -> np.ndarray:
