@@ -78,25 +78,23 @@ class _Queue:
     index (a pair of indices into a ``(depth, links)`` array costs several times as
     much), and a ring wraps with a mask.  Posting is one write per link; a take counts
     the arrived prefix of each ring and holds its last message (the latest sent), every
-    one of them delivered.
+    one of them delivered.  A ring keeps no send times: it needs none to find the latest.
     """
 
     def __init__(self, links: int, columns: int):
         self.depth = 2
         self.arrival = np.full(links * self.depth, np.inf)
-        self.sent = np.full(links * self.depth, -np.inf)
         self.value = np.zeros((links * self.depth, columns))
         self.head = np.zeros(links, dtype=np.int64)
         self.count = np.zeros(links, dtype=np.int64)
 
-    def post(self, rows: np.ndarray, arrival: np.ndarray, sent: np.ndarray, values) -> None:
+    def post(self, rows: np.ndarray, arrival: np.ndarray, values: np.ndarray) -> None:
         count = self.count.take(rows)
         while count.max() >= self.depth:
             self._grow()
         at = rows * self.depth + ((self.head.take(rows) + count) & (self.depth - 1))
         self.arrival[at] = arrival
-        self.sent[at] = sent
-        self.value[at] = values
+        _put_rows(self.value, at, values)
         self.count[rows] = count + 1
 
     def _grow(self) -> None:
@@ -110,8 +108,7 @@ class _Queue:
             out[:, :depth] = a[order]
             return out.reshape(links * 2 * depth, *a.shape[1:])
 
-        self.arrival, self.sent = widen(self.arrival, np.inf), widen(self.sent, -np.inf)
-        self.value = widen(self.value, 0.0)
+        self.arrival, self.value = widen(self.arrival, np.inf), widen(self.value, 0.0)
         self.head[:] = 0
         self.depth = 2 * depth
 
@@ -157,6 +154,20 @@ class _Queue:
 
     def pending(self) -> np.ndarray:
         return self.count.copy()
+
+
+def _put_rows(a: np.ndarray, rows: np.ndarray, values: np.ndarray) -> None:
+    """``a[rows] = values`` for ``a`` of shape ``(n, columns)``, a column at a time: numpy
+    writes whole rows of a narrow array several times slower (``rows`` distinct)."""
+    for c in range(a.shape[1]):
+        a[:, c][rows] = values[:, c]
+
+
+def _add_rows(a: np.ndarray, rows: np.ndarray, values: np.ndarray) -> None:
+    """``np.add.at(a, rows, values)``, a column at a time (numpy's fast path is 1-D); each
+    entry still adds its values in the order given."""
+    for c in range(a.shape[1]):
+        np.add.at(a[:, c], rows, values[:, c])
 
 
 def _first(mask: np.ndarray) -> np.ndarray:
@@ -214,7 +225,11 @@ class Flight:
         """Messages on lane ``c``'s ``slots`` (distinct), arriving at ``arrival``, sent at
         ``sent`` (seconds)."""
         if slots.size:
-            self.lanes[c].post(self.local.take(slots), arrival, sent, values)
+            lane, rows = self.lanes[c], self.local.take(slots)
+            if isinstance(lane, _Queue):
+                lane.post(rows, arrival, values)
+            else:
+                lane.post(rows, arrival, sent, values)
             self.next[slots] = np.minimum(self.next.take(slots), arrival)
 
     def due(self, slots: np.ndarray, by: np.ndarray) -> np.ndarray:
@@ -229,7 +244,8 @@ class Flight:
         held: np.ndarray,
         held_sent: np.ndarray,
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Deliver into ``held`` (and ``held_sent``) what arrived on ``slots`` by ``by``.
+        """Deliver into ``held`` what arrived on ``slots`` by ``by``, and into ``held_sent``
+        its send time where messages may overtake one another (a ring needs none).
 
         ``slots`` distinct.  Returns ``(delivered slots, their arrival times, stale
         slots, their arrival times)``, one entry per message, for the channels' counts.
@@ -251,14 +267,14 @@ class Flight:
         lane = self.lanes[c]
         rows = self.local.take(slots)
         if isinstance(lane, _Queue):
-            return self._take_queue(lane, slots, rows, by, policy, held, held_sent)
+            return self._take_queue(lane, slots, rows, by, policy, held)
         arrival = lane.arrival[:, rows]  # (depth, m)
         arrived = arrival <= by + self.eps
         k, r = np.divmod(np.flatnonzero(arrived), slots.size)  # np.nonzero, several x faster
         at = slots[r]
         when = arrival[k, r]
         if policy == "consume":
-            np.add.at(held, at, lane.value[k, rows[r]])
+            _add_rows(held, at, lane.value[k, rows[r]])
             delivered, stale = (at, when), (at[:0], when[:0])
         else:
             sent = np.where(arrived, lane.sent[:, rows], -np.inf)
@@ -275,7 +291,7 @@ class Flight:
             newer = fresh.any(axis=0)
             keep = fresh[k, r]
             mine = slots[newer]
-            held[mine] = lane.value[best[newer], rows[newer]]
+            _put_rows(held, mine, lane.value[best[newer], rows[newer]])
             held_sent[mine] = sent[best[newer], columns[newer]]
             delivered, stale = (at[keep], when[keep]), (at[~keep], when[~keep])
         np.copyto(arrival, np.inf, where=arrived)
@@ -284,14 +300,13 @@ class Flight:
         self.next[slots] = arrival.min(axis=0)
         return delivered[0], delivered[1], stale[0], stale[1]
 
-    def _take_queue(self, lane, slots, rows, by, policy, held, held_sent):
+    def _take_queue(self, lane, slots, rows, by, policy, held):
         """:meth:`_take` on a lane whose messages arrive in the order sent: all delivered."""
         last, when, owner, place, nxt = lane.take(rows, by, self.eps)
         if policy == "consume":
-            np.add.at(held, slots[owner], lane.value.take(place, axis=0))
+            _add_rows(held, slots.take(owner), lane.value.take(place, axis=0))
         else:
-            held[slots] = lane.value.take(last, axis=0)
-            held_sent[slots] = lane.sent.take(last)
+            _put_rows(held, slots, lane.value.take(last, axis=0))
         self.next[slots] = nxt
         at = slots.take(owner)
         return at, when, at[:0], when[:0]
