@@ -173,8 +173,9 @@ class Batch:
         sizes = [t.size for t in ticks]
         when = np.concatenate(ticks) if ticks else np.zeros(0)
         agent = np.repeat(np.arange(len(ticks)), sizes)
-        # stable: ties keep the concatenation's order, by agent id
-        order = np.argsort(when, kind="stable")
+        order = np.argsort(when)
+        if (np.diff(when[order]) == 0).any():  # ties by agent id: the concatenation's order
+            order = np.argsort(when, kind="stable")
         step = np.minimum(np.floor(when / dt + 1e-9).astype(np.int64), last)[order]
         again = _next_ticks(order, agent)
         first = _batch_starts(again, step)
