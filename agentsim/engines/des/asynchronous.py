@@ -156,7 +156,7 @@ class Batch:
     """
 
     def __init__(self, wires: Wires, state: np.ndarray, model: Model, sink: Sink, plan: Plan):
-        self.wires, self.state, self.sink, self.plan = wires, state, sink, plan
+        self.wires, self.state, self.sink, self.batches = wires, state, sink, plan
         self.estimate = model.algorithm.estimate
 
     @staticmethod
@@ -191,11 +191,11 @@ class Batch:
 
     def evaluate(self, b: int) -> None:
         """Evaluate batch ``b``: every tick's send, then reads and updates."""
-        lo, hi = self.plan.ptr[b], self.plan.ptr[b + 1]
+        lo, hi = self.batches.ptr[b], self.batches.ptr[b + 1]
         if lo == hi:
             return
-        agents, times = self.plan.agent[lo:hi], self.plan.time[lo:hi]
-        self.state[agents] = self.wires.tick(agents, times, self.plan.step[b], self.state)
+        agents, times = self.batches.agent[lo:hi], self.batches.time[lo:hi]
+        self.state[agents] = self.wires.tick(agents, times, self.batches.step[b], self.state)
         if self.sink.wants_ticks:
             for i, t in zip(agents.tolist(), times.tolist(), strict=True):
                 self.sink.tick(i, t, self.estimate(self.state[i : i + 1])[0])
