@@ -6,8 +6,13 @@ entry each of three arrays: ``arrival`` (seconds; ``inf`` marks a free row),
 ``sent`` (seconds) and ``value``.  Entries are in no order: a take looks at
 all of a link's entries, so links whose messages overtake one another need
 nothing special.  A lane's ``depth`` doubles when a link has no free entry.
-``next[s]`` is the earliest arrival on link ``s`` (``inf``: none), so a take
-touches only the links with something arrived.
+A lane whose messages cannot overtake one another is a ring per link
+(:class:`_Queue`), which needs no send times.  ``next[s]`` is the earliest
+arrival on link ``s`` (``inf``: none), so a take touches only the links with
+something arrived.  A batch of ticks reads and writes a few entries on each
+of many links: every such access goes through one flat index per entry
+(``take`` and flat assignment), which numpy serves several times faster than
+a pair of indices or a boolean mask.
 
 :meth:`Flight.take` is :func:`~agentsim.engines.inbox.receive` for messages
 that arrive at different times: on each link, the messages arrived by the
@@ -43,7 +48,8 @@ class _Lane:
     whose messages may overtake one another (:class:`_Queue` holds those that cannot).
 
     Arrays are ``(depth, links)`` (``value``: ``(depth, links, columns)``), so that the
-    work over a set of links is a few vectorised passes over ``depth`` rows.
+    work over a set of links is a few vectorised passes over ``depth`` rows; entry
+    ``(j, r)`` is ``j * links + r`` of an array flattened.
     """
 
     def __init__(self, links: int, columns: int):
@@ -53,13 +59,28 @@ class _Lane:
         self.value = np.zeros((self.depth, links, columns))
 
     def post(self, rows: np.ndarray, arrival: np.ndarray, sent: np.ndarray, values) -> None:
-        col = _first(self.arrival[:, rows] == np.inf)
+        col = self._free(rows)
         while (col < 0).any():
             self._grow()
-            col = _first(self.arrival[:, rows] == np.inf)
-        self.arrival[col, rows] = arrival
-        self.sent[col, rows] = sent
-        self.value[col, rows] = values
+            col = self._free(rows)
+        at = col * self.arrival.shape[1] + rows  # into the arrays flattened
+        self.arrival.reshape(-1)[at] = arrival
+        self.sent.reshape(-1)[at] = sent
+        _put_rows(self.value.reshape(-1, self.value.shape[2]), at, values)
+
+    def _free(self, rows: np.ndarray) -> np.ndarray:
+        """Each of ``rows``' first free row (-1: none), looking further only where the
+        rows so far are taken (most links hold a few messages, and a lane is as deep as
+        its fullest link)."""
+        col = np.full(rows.size, -1, dtype=np.int64)
+        left = np.arange(rows.size)
+        for j in range(self.depth):
+            free = self.arrival[j].take(rows.take(left)) == np.inf
+            col[left[free]] = j
+            left = left[~free]
+            if not left.size:
+                break
+        return col
 
     def _grow(self) -> None:
         depth, links = self.arrival.shape
@@ -170,12 +191,49 @@ def _add_rows(a: np.ndarray, rows: np.ndarray, values: np.ndarray) -> None:
         np.add.at(a[:, c], rows, values[:, c])
 
 
-def _first(mask: np.ndarray) -> np.ndarray:
-    """Per column of ``mask`` ``(depth, m)``, the first row that is True (-1: none)."""
-    out = np.full(mask.shape[1], -1, dtype=np.int64)
-    for j in range(mask.shape[0] - 1, -1, -1):
-        np.copyto(out, j, where=mask[j])
-    return out
+def _fresh(
+    arrival: np.ndarray,
+    arrived: np.ndarray,
+    k: np.ndarray,
+    r: np.ndarray,
+    sent: np.ndarray,
+    held_sent: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Which messages taken are delivered, and which each link now holds (``"freshest"``,
+    ``"totals"``).
+
+    ``arrival``, ``arrived``: ``(depth, m)``, the links' entries and which are taken;
+    per message taken (entry ``k`` of link ``r``): its send time ``sent`` and what its
+    link held, ``held_sent``.  In arrival order on its link, a message is delivered if
+    sent after every one the link held or took before it.  Returns ``(delivered, the
+    messages the links now hold)``: per message, and the indices of each link's latest
+    sent where it is delivered.  A message alone on its link is delivered if sent after
+    what the link held; only the links taking several are sorted.
+    """
+    count = np.bincount(r, minlength=arrived.shape[1])
+    keep = sent > held_sent
+    latest = count.take(r) == 1  # alone on its link: held if delivered
+    several = np.flatnonzero(count > 1)
+    if several.size:
+        mine = np.flatnonzero(~latest)  # the messages of the links taking several
+        where = np.empty(arrived.shape[1], dtype=np.int64)
+        where[several] = np.arange(several.size)
+        column, row = where.take(r.take(mine)), k.take(mine)
+        block = np.full((arrived.shape[0], several.size), -np.inf)  # send times taken
+        block[row, column] = sent.take(mine)
+        start = np.empty(several.size)
+        start[column] = held_sent.take(mine)
+        order = np.argsort(
+            np.where(arrived[:, several], arrival[:, several], np.inf), axis=0, kind="stable"
+        )
+        ordered = np.take_along_axis(block, order, 0)
+        running = np.maximum.accumulate(np.concatenate([start[None, :], ordered[:-1]]), axis=0)
+        fresh = np.zeros(block.shape, dtype=bool)
+        np.put_along_axis(fresh, order, ordered > running, 0)
+        keep[mine] = fresh[row, column]
+        # the latest sent, held if delivered (if any is, the latest sent is)
+        latest[mine] = row == _argmax(block).take(column)
+    return keep, np.flatnonzero(latest & keep)
 
 
 def _argmax(values: np.ndarray) -> np.ndarray:
@@ -270,33 +328,24 @@ class Flight:
             return self._take_queue(lane, slots, rows, by, policy, held)
         arrival = lane.arrival[:, rows]  # (depth, m)
         arrived = arrival <= by + self.eps
-        k, r = np.divmod(np.flatnonzero(arrived), slots.size)  # np.nonzero, several x faster
-        at = slots[r]
-        when = arrival[k, r]
+        flat = np.flatnonzero(arrived)  # np.nonzero, several x faster
+        k, r = np.divmod(flat, slots.size)
+        at = slots.take(r)
+        when = arrival.reshape(-1).take(flat)
+        entry = k * lane.arrival.shape[1] + rows.take(r)  # into the lane's arrays flattened
+        values = lane.value.reshape(-1, lane.value.shape[2])
         if policy == "consume":
-            _add_rows(held, at, lane.value[k, rows[r]])
+            _add_rows(held, at, values.take(entry, axis=0))
             delivered, stale = (at, when), (at[:0], when[:0])
         else:
-            sent = np.where(arrived, lane.sent[:, rows], -np.inf)
-            best = _argmax(sent)
-            columns = np.arange(slots.size)
-            # in arrival order per link: delivered if sent after all before it
-            order = np.argsort(np.where(arrived, arrival, np.inf), axis=0, kind="stable")
-            ordered = np.take_along_axis(sent, order, 0)
-            before = np.maximum.accumulate(
-                np.concatenate([held_sent[slots][None, :], ordered[:-1]]), axis=0
-            )
-            fresh = np.zeros_like(arrived)
-            np.put_along_axis(fresh, order, ordered > before, 0)
-            newer = fresh.any(axis=0)
-            keep = fresh[k, r]
-            mine = slots[newer]
-            _put_rows(held, mine, lane.value[best[newer], rows[newer]])
-            held_sent[mine] = sent[best[newer], columns[newer]]
+            sent = lane.sent.reshape(-1).take(entry)
+            keep, latest = _fresh(arrival, arrived, k, r, sent, held_sent.take(at))
+            _put_rows(held, at.take(latest), values.take(entry.take(latest), axis=0))
+            held_sent[at.take(latest)] = sent.take(latest)
             delivered, stale = (at[keep], when[keep]), (at[~keep], when[~keep])
-        np.copyto(arrival, np.inf, where=arrived)
-        lane.arrival[:, rows] = arrival
-        lane.sent[k, rows[r]] = -np.inf
+        arrival.reshape(-1)[flat] = np.inf
+        lane.arrival.reshape(-1)[entry] = np.inf
+        lane.sent.reshape(-1)[entry] = -np.inf
         self.next[slots] = arrival.min(axis=0)
         return delivered[0], delivered[1], stale[0], stale[1]
 
