@@ -5,7 +5,8 @@
 - :mod:`~agentsim.engines.des.channels`: messages, latency channels and inboxes.
 - :mod:`~agentsim.engines.des.agents`: the follower and leader processes and their update rules.
 - :mod:`~agentsim.engines.des.asynchronous`: agents on their own clocks, in seconds, over
-  :mod:`~agentsim.engines.des.wires` (messages in flight in continuous time).
+  :mod:`~agentsim.engines.des.wires` (messages in flight in continuous time); there one
+  process walks the batches of ticks planned from the clocks.
 """
 
 from agentsim.engines.des.engine import run
