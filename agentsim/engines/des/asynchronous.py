@@ -163,12 +163,13 @@ class Batch:
     def plan(
         ticks: list[np.ndarray], dt: float, last: int, down: list[list[tuple[float, float]]]
     ) -> Plan:
-        """Every tick's batch, by the rules above.
+        """The batches of ``ticks``, by the rules above, each listed in its order.
 
         ``ticks``: each agent's tick times, ascending (seconds); ``dt``: seconds per
         iteration, ``last`` the last one; ``down``: each agent's outages ``[start, end)``
         in seconds (:meth:`~agentsim.engines.des.wires.Wires.outages`), in which its
-        ticks are listed for the order but not evaluated.
+        ticks are listed for the order but not evaluated.  The work is a few sorts and
+        passes over every tick, with one step a batch in Python (none a tick).
         """
         sizes = [t.size for t in ticks]
         when = np.concatenate(ticks) if ticks else np.zeros(0)
