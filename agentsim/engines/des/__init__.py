@@ -5,8 +5,8 @@
 - :mod:`~agentsim.engines.des.channels`: messages, latency channels and inboxes.
 - :mod:`~agentsim.engines.des.agents`: the follower and leader processes and their update rules.
 - :mod:`~agentsim.engines.des.asynchronous`: agents on their own clocks, in seconds, over
-  :mod:`~agentsim.engines.des.wires` (messages in flight in continuous time); there one
-  process walks the batches of ticks planned from the clocks.
+  :mod:`~agentsim.engines.des.wires` (messages in flight in continuous time); each agent's
+  process wakes at its ticks and joins the batch they are evaluated in.
 """
 
 from agentsim.engines.des.engine import run

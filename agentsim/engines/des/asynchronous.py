@@ -23,14 +23,12 @@ The ticks are planned from the clocks before the run (:meth:`Batch.plan`):
 in time order, ticks of distinct agents within one ``dt`` form a batch,
 evaluated at once (sends, then reads at each tick's own time, then every
 agent's row), which gives the same states as one tick at a time
-(:class:`Batch` says why) at a fraction of the cost.  One SimPy process
-walks the plan: it waits on an event at each batch's first tick and
-evaluates the batch there, every agent of it at once.  An agent is a row
-of the plan, not a process of its own: its process would only wake at
-each of its ticks to join its batch, which all the batch's agents do in
-one step, and a process resume a tick cost more than the batch's whole
-evaluation (half of a run of 10,000 agents).  A tick in an outage of its
-agent is left out of its batch.
+(:class:`Batch` says why) at a fraction of the cost.  Every agent is a
+SimPy process, its clock: at each of its ticks (those not in an outage) it
+wakes on its batch's event, one event a batch shared by its agents (as the
+synchronous scheduler's agents share one event an iteration), and joins
+the batch; the last to join evaluates it, every agent of it at once.  So a
+tick costs one process resume, not an event of its own.
 Events at one time run in this order: the observation (``-1``), then the
 ticks (``0``); SimPy orders equal times by priority, and every event is
 scheduled at an absolute time (:class:`~agentsim.engines.des.clockwork.Clockwork`).
@@ -46,6 +44,7 @@ from dataclasses import dataclass
 from itertools import pairwise
 
 import numpy as np
+import simpy
 
 from agentsim.clocks import tick_times
 from agentsim.engines.base import Recorder, inboxes_for, usable_delays
@@ -127,6 +126,13 @@ class Plan:
     agent: np.ndarray
     time: np.ndarray
 
+    def of_agents(self, n: int) -> list[list[int]]:
+        """For each of the ``n`` agents, the batches of its evaluated ticks, in order."""
+        batch = np.repeat(np.arange(len(self.start)), np.diff(self.ptr))
+        order = np.argsort(self.agent, kind="stable")  # by agent, each in batch order
+        cuts = np.cumsum(np.bincount(self.agent, minlength=n))[:-1]
+        return [part.tolist() for part in np.split(batch[order], cuts)]
+
 
 class Batch:
     """Ticks evaluated together (:meth:`~agentsim.engines.des.wires.Wires.tick`).
@@ -150,14 +156,17 @@ class Batch:
     A batch lists its agents in the order of their previous ticks: first those
     ticking for the first time, by id, then the others as their previous ticks
     were listed, batch after batch.  The list orders the channel stream's
-    draws and the sums over a batch; it is the order in which the agents'
-    processes resumed when every agent was a SimPy process waiting on its
-    batch's event, and keeps those runs' results to the bit.
+    draws and the sums over a batch.  It is the order in which the agents'
+    processes come to wait on the batch's event, each from its tick before
+    (those starting from the start, by id), counting a tick in an outage as
+    a tick; the results do not depend on the order the processes wake in.
     """
 
     def __init__(self, wires: Wires, state: np.ndarray, model: Model, sink: Sink, plan: Plan):
         self.wires, self.state, self.sink, self.batches = wires, state, sink, plan
         self.estimate = model.algorithm.estimate
+        self.joined = 0  # agents of the batch being joined that have woken
+        self.sizes = np.diff(plan.ptr).tolist()
 
     @staticmethod
     def plan(
@@ -189,6 +198,13 @@ class Batch:
         return Plan(
             when[order[first]].tolist(), step[first].tolist(), ptr, agent[listed], when[listed]
         )
+
+    def join(self, b: int) -> None:
+        """One more agent of batch ``b`` has woken at its tick; the last evaluates it."""
+        self.joined += 1
+        if self.joined == self.sizes[b]:
+            self.joined = 0
+            self.evaluate(b)
 
     def evaluate(self, b: int) -> None:
         """Evaluate batch ``b``: every tick's send, then reads and updates."""
@@ -295,10 +311,30 @@ def run(model: Model, sink: Sink | None = None, trace: bool = False) -> Result:
     plan = Batch.plan(setup.ticks, dt, model.iterations - 1, down)
     batch = Batch(wires, state, model, recorder.sink, plan)
 
-    def ticks():
-        for b, start in enumerate(plan.start):
-            yield env.at(start, SEND)
-            batch.evaluate(b)
+    events: dict[int, simpy.Event] = {}
+
+    def batch_event(b: int) -> simpy.Event:
+        """The event every tick of batch ``b`` waits on, at its first tick's time.
+
+        The batches' first times increase strictly, and an agent asks for its next
+        batch's event at its tick before, in an earlier batch: so the events fire in
+        batch order, and none is asked for once fired.
+        """
+        if b not in events:
+            event = events[b] = env.at(plan.start[b], SEND)
+
+            def fired(_: object) -> None:
+                del events[b]
+
+            event.callbacks.append(fired)
+        return events[b]
+
+    def agent(batches: list[int]):
+        """An agent's clock: it wakes at each of its ticks (those not in an outage) and
+        joins its batch, which is evaluated once its last agent has joined."""
+        for b in batches:
+            yield batch_event(b)
+            batch.join(b)
 
     def observe():
         for m in range(1, model.iterations + 1):
@@ -306,6 +342,7 @@ def run(model: Model, sink: Sink | None = None, trace: bool = False) -> Result:
             yield env.at(t, OBSERVE)
             recorder.record(m, state.copy(), wires.transit(t) if recorder.own else None)
 
-    env.process(ticks())
+    for batches in plan.of_agents(model.network.n_agents):
+        env.process(agent(batches))
     env.run(until=env.process(observe()))
     return setup.result(trace)
