@@ -1,6 +1,6 @@
 """The event engine with agents on their own clocks (docs/model.md, "Asynchronous clocks").
 
-Every agent ticks at its own times, in seconds
+Every agent is a SimPy process that ticks at its own times, in seconds
 (:func:`agentsim.clocks.tick_times`).  At a tick ``t`` agent ``i``
 
 1. **sends** its current state on each of its out-links: the message arrives

@@ -86,8 +86,7 @@ class Wires:
         weighted = {p for p in self.policies if p != "freshest"}
         #: The policy of the links whose senders apply the shares (None: every link freshest).
         self.policy = next(iter(weighted), None)
-        #: Whether freshest messages carry the sender's estimate (push-sum leaders).
-        self.ratio = update.ratio
+        #: What a freshest message carries: the state, or the estimate with push-sum leaders.
         self.shown = update.shown
         #: With both kinds, which slots carry mass (None otherwise).
         self.mass = None
@@ -211,7 +210,7 @@ class Wires:
         or the link's running total of its shares (``"totals"``)."""
         policy = self.policies[c]
         if policy == "freshest":
-            return self.shown(states) if self.ratio else states
+            return self.shown(states)
         values = self.coef[self.entry[k]][slots][:, None] * states
         if policy == "totals":
             assert self.total is not None
