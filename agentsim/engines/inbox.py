@@ -84,20 +84,16 @@ def column_sums(a: np.ndarray) -> np.ndarray:
 def put(target: np.ndarray, rows: np.ndarray, values: np.ndarray, add: bool = False) -> None:
     """``target[rows] = values`` (or ``+=``) for a 2-D ``target``, ``rows`` distinct.
 
-    Column by column when there are several: numpy's fancy indexing of whole
-    rows is an order of magnitude slower than of one column.
+    A column at a time, through the column's view: numpy's fancy indexing of
+    whole rows of a narrow array is several times slower, and a
+    ``(rows, column)`` pair somewhat slower, even for one column.
     """
-    if target.shape[1] == 1:
-        if add:
-            target[rows] += values
-        else:
-            target[rows] = values
-        return
     for c in range(target.shape[1]):
+        column = target[:, c]
         if add:
-            target[rows, c] += values[:, c]
+            column[rows] += values[:, c]
         else:
-            target[rows, c] = values[:, c]
+            column[rows] = values[:, c]
 
 
 class Inboxes:

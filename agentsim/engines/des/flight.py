@@ -28,6 +28,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from agentsim.engines.inbox import put
+
 __all__ = ["Flight", "ranges"]
 
 
@@ -68,7 +70,7 @@ class _Lane:
         at = col * self.arrival.shape[1] + rows  # into the arrays flattened
         self.arrival.reshape(-1)[at] = arrival
         self.sent.reshape(-1)[at] = sent
-        _put_rows(self.value.reshape(-1, self.value.shape[2]), at, values)
+        put(self.value.reshape(-1, self.value.shape[2]), at, values)
 
     def _free(self, rows: np.ndarray) -> np.ndarray:
         """Each of ``rows``' first free row (-1: none), looking further only where the
@@ -117,7 +119,7 @@ class _Queue:
             self._grow()
         at = rows * self.depth + ((self.head.take(rows) + count) & (self.depth - 1))
         self.arrival[at] = arrival
-        _put_rows(self.value, at, values)
+        put(self.value, at, values)
         self.count[rows] = count + 1
 
     def _grow(self) -> None:
@@ -177,13 +179,6 @@ class _Queue:
 
     def pending(self) -> np.ndarray:
         return self.count.copy()
-
-
-def _put_rows(a: np.ndarray, rows: np.ndarray, values: np.ndarray) -> None:
-    """``a[rows] = values`` for ``a`` of shape ``(n, columns)``, a column at a time: numpy
-    writes whole rows of a narrow array several times slower (``rows`` distinct)."""
-    for c in range(a.shape[1]):
-        a[:, c][rows] = values[:, c]
 
 
 def _add_rows(a: np.ndarray, rows: np.ndarray, values: np.ndarray) -> None:
@@ -345,7 +340,7 @@ class Flight:
         else:
             sent = lane.sent.reshape(-1).take(entry)
             keep, latest = _fresh(arrival, arrived, k, r, sent, held_sent.take(at))
-            _put_rows(held, at.take(latest), values.take(entry.take(latest), axis=0))
+            put(held, at.take(latest), values.take(entry.take(latest), axis=0))
             held_sent[at.take(latest)] = sent.take(latest)
             delivered, stale = (at[keep], when[keep]), (at[~keep], when[~keep])
         arrival.reshape(-1)[flat] = np.inf
@@ -360,7 +355,7 @@ class Flight:
         if policy == "consume":
             _add_rows(held, slots.take(owner), lane.value.take(place, axis=0))
         else:
-            _put_rows(held, slots, lane.value.take(last, axis=0))
+            put(held, slots, lane.value.take(last, axis=0))
         self.next[slots] = nxt
         at = slots.take(owner)
         return at, when, at[:0], when[:0]
